@@ -1,0 +1,52 @@
+"""skeegvid: task-guided latent predictive pretraining (EEG-VID) for EEG decoding.
+
+The estimators follow scikit-learn's API and wrap braindecode models:
+
+- :class:`TLPPretrainer` — Stage 1, a transformer giving trial embeddings;
+- :class:`EEGVIDClassifier` — Stage 2, window- and trial-level decoding;
+- :class:`CandidateSelector` — candidate-constrained target selection.
+
+Heavy dependencies (torch, braindecode, MOABB) load on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from ._version import __version__
+
+__all__ = [
+    "CandidateSelector",
+    "EEGNetv4",
+    "EEGVIDClassifier",
+    "EEGVIDEncoder",
+    "TLPPretrainer",
+    "__version__",
+    "calibrate",
+    "make_preprocessing",
+]
+
+_LAZY = {
+    "TLPPretrainer": ("skeegvid.pretrain", "TLPPretrainer"),
+    "EEGVIDClassifier": ("skeegvid.classifier", "EEGVIDClassifier"),
+    "calibrate": ("skeegvid.classifier", "calibrate"),
+    "CandidateSelector": ("skeegvid.selection", "CandidateSelector"),
+    "EEGVIDEncoder": ("skeegvid.nn.encoder", "EEGVIDEncoder"),
+    "make_preprocessing": ("skeegvid.preprocessing", "make_preprocessing"),
+}
+
+
+def __getattr__(name: str):
+    if name == "EEGNetv4":
+        # braindecode renamed EEGNetv4 to EEGNet; keep the old name importable.
+        from braindecode.models import EEGNet
+
+        return EEGNet
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'skeegvid' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

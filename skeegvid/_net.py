@@ -1,0 +1,93 @@
+"""The skorch layer: one ``NeuralNet`` for event-batched contexts.
+
+Training loops, early stopping, history, progress output and checkpoints
+are skorch's; what is new here is only that a batch is a
+:class:`~skeegvid.nn.data.ContextBatch` and that the criterion returns a
+dict of loss terms, each of which is logged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from skorch import NeuralNet
+from skorch.callbacks import Callback, EarlyStopping, PassthroughScoring
+
+__all__ = ["ContextNet", "EMAUpdate", "make_callbacks"]
+
+
+class ContextNet(NeuralNet):
+    """``NeuralNet`` whose batches are ``ContextBatch`` objects.
+
+    The criterion returns a dict; ``"loss"`` is optimised and the other
+    entries are recorded per batch as ``train_<name>`` / ``valid_<name>``
+    (averaged per epoch by :class:`skorch.callbacks.PassthroughScoring`).
+    """
+
+    def infer(self, x, **fit_params):
+        """Move the batch to the device and run the module."""
+        return self.module_(x.to(self.device), **fit_params)
+
+    def get_loss(self, y_pred, y_true, X=None, training=False):
+        """Return the total loss and log every term of the criterion."""
+        y_true = y_true.to(self.device)
+        terms = self.criterion_(y_pred, y_true)
+        prefix = "train" if training else "valid"
+        for name, value in terms.items():
+            if name != "loss":
+                self.history.record_batch(f"{prefix}_{name}", float(value))
+        return terms["loss"]
+
+
+class EMAUpdate(Callback):
+    """Update the EMA target encoder after every optimiser step.
+
+    skorch notifies ``on_batch_end`` after ``optimizer.step()``, so each
+    training batch is followed by exactly one EMA step.
+
+    Parameters
+    ----------
+    decay : float, default=0.995
+    """
+
+    def __init__(self, decay: float = 0.995):
+        self.decay = decay
+
+    def on_batch_end(self, net, batch=None, training=None, **kwargs):  # noqa: D102
+        if training and hasattr(net.module_, "update_target"):
+            net.module_.update_target(self.decay)
+
+
+def make_callbacks(
+    terms: list[str], *, patience: int, has_valid: bool, decay: float | None, extra=None
+) -> list:
+    """Callbacks shared by both stages: EMA, per-term scores, early stopping."""
+    callbacks: list = []
+    if decay is not None:
+        callbacks.append(("ema", EMAUpdate(decay)))
+    prefixes = ["train", "valid"] if has_valid else ["train"]
+    for prefix in prefixes:
+        for term in terms:
+            name = f"{prefix}_{term}"
+            callbacks.append(
+                (
+                    name,
+                    PassthroughScoring(
+                        name, on_train=(prefix == "train"), lower_is_better=not term.endswith("acc")
+                    ),
+                )
+            )
+    if has_valid and patience is not None:
+        callbacks.append(
+            (
+                "early_stopping",
+                EarlyStopping(monitor="valid_loss", patience=patience, load_best=True),
+            )
+        )
+    return callbacks + list(extra or [])
+
+
+def seed_everything(seed: int) -> None:
+    """Seed numpy and torch (skorch seeding is manual)."""
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)

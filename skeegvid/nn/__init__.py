@@ -1,0 +1,1 @@
+"""Torch modules of skeegvid: encoder, intent branch, predictors, EMA target and losses."""

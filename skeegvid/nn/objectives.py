@@ -1,0 +1,98 @@
+"""The Stage 1 and Stage 2 objectives as criterion modules (SPEC §5, §6).
+
+A criterion takes the module's output dict and the labels and returns a
+dict: ``"loss"`` (what is optimised) and every term on its own, so that the
+training history logs each of them.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .losses import coordinate_loss, keep_loss, latent_prediction_loss
+
+__all__ = ["Stage1Criterion", "Stage2Criterion"]
+
+
+class Stage1Criterion(nn.Module):
+    """``L_S1 = l_latent * MSE + l_cos * (1 - cos) + lambda_cls * CE(o_aux, h_t)``.
+
+    Parameters
+    ----------
+    lambda_latent : float, default=1.0
+    lambda_cos : float, default=0.1
+    lambda_cls : float, default=0.1
+        Weight of the weak label guidance; 0 is latent-only prediction.
+    """
+
+    def __init__(self, lambda_latent: float = 1.0, lambda_cos: float = 0.1, lambda_cls: float = 0.1):
+        super().__init__()
+        self.lambda_latent = lambda_latent
+        self.lambda_cos = lambda_cos
+        self.lambda_cls = lambda_cls
+
+    def forward(self, out: dict, y: torch.Tensor) -> dict:
+        """Compute the loss and its terms."""
+        total, parts = latent_prediction_loss(
+            out["s_hat"],
+            out["s_target"],
+            lambda_latent=self.lambda_latent,
+            lambda_cos=self.lambda_cos,
+        )
+        result = {"latent_mse": parts["latent_mse"], "latent_cos": parts["latent_cos"]}
+        aux = out.get("aux_logits")
+        if aux is not None and y is not None and bool((y >= 0).all()):
+            ce = F.cross_entropy(aux, y)
+            result["cls"] = ce.detach()
+            result["aux_acc"] = (aux.argmax(1) == y).float().mean()
+            if self.lambda_cls:
+                total = total + self.lambda_cls * ce
+        result["loss"] = total
+        return result
+
+
+class Stage2Criterion(nn.Module):
+    """``lambda_ce * CE + lambda_coord * L_coord + lambda_keep * L_keep`` (SPEC §6).
+
+    Parameters
+    ----------
+    lambda_ce : float, default=1.0
+    lambda_coord : float, default=0.1
+        Used only when ``grid_shape`` is given (cells are the classes).
+    lambda_keep : float, default=0.03
+        Used only when the module returns the Stage 1 prediction and its
+        target (the EEG-VID path, in training).
+    grid_shape : (int, int), optional
+    """
+
+    def __init__(
+        self,
+        lambda_ce: float = 1.0,
+        lambda_coord: float = 0.1,
+        lambda_keep: float = 0.03,
+        grid_shape: tuple[int, int] | None = None,
+    ):
+        super().__init__()
+        self.lambda_ce = lambda_ce
+        self.lambda_coord = lambda_coord
+        self.lambda_keep = lambda_keep
+        self.grid_shape = grid_shape
+
+    def forward(self, out: dict, y: torch.Tensor) -> dict:
+        """Compute the loss and its terms."""
+        logits = out["logits"]
+        ce = F.cross_entropy(logits, y)
+        total = self.lambda_ce * ce
+        result = {"ce": ce.detach(), "acc": (logits.argmax(1) == y).float().mean()}
+        if self.grid_shape is not None:
+            coord = coordinate_loss(logits, y, self.grid_shape)
+            total = total + self.lambda_coord * coord
+            result["coord"] = coord.detach()
+        if "s_target" in out and "s_hat" in out:
+            keep = keep_loss(out["s_hat"], out["s_target"], mask=out["has_target"])
+            total = total + self.lambda_keep * keep
+            result["keep"] = keep.detach()
+        result["loss"] = total
+        return result

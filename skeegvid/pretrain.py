@@ -1,0 +1,368 @@
+"""Stage 1: task-guided latent prediction as a scikit-learn transformer (SPEC §5, §7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.preprocessing import LabelEncoder
+from sklearn.utils.validation import check_is_fitted
+
+from ._base import ContextEstimatorMixin, seeded
+from .validation import check_labels
+
+__all__ = ["STAGE1_TERMS", "TLPPretrainer"]
+
+#: Loss terms of Stage 1 logged in the history (``train_<term>``, ``valid_<term>``).
+STAGE1_TERMS = ["latent_mse", "latent_cos", "cls", "aux_acc"]
+
+
+class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
+    """Task-guided latent predictive pretraining of any braindecode backbone.
+
+    Each trial is one event, cut into non-overlapping windows of
+    ``window_size`` samples. An encoder (the backbone with its classifier
+    head replaced by a latent adaptation layer) embeds each window; an
+    intent Transformer summarises the last ``n_history`` latents into an
+    intention vector ``c_t`` and weak class logits; a predictor forecasts
+    the latent of the NEXT window, whose target comes from an EMA copy of
+    the encoder under stop-gradient (SPEC §5)::
+
+        L = lambda_latent * MSE + lambda_cos * (1 - cos) + lambda_cls * CE
+
+    Parameters
+    ----------
+    module : str, class or nn.Module, default="eegvid"
+        The backbone: ``"eegvid"`` (:class:`~skeegvid.nn.encoder.EEGVIDEncoder`),
+        a braindecode model class, its name (``"EEGNetv4"`` maps to braindecode's
+        ``EEGNet``; short names ``"eegnet"``, ``"deep4"``, ``"shallow"``,
+        ``"conformer"``), or an instance (deep-copied, never modified).
+        ``n_chans``, ``n_times`` (the window length), ``n_outputs`` and, when
+        known, ``sfreq`` / ``chs_info`` are inferred from the data.
+    n_history : int, default=4
+        History length K.
+    window_size : int, optional
+        Samples per window; by default one second at ``sfreq`` when the
+        sampling rate is known (``mne.Epochs`` input or the ``sfreq``
+        parameter), else 250 samples (1 s at BCI IV's 250 Hz).
+    sfreq : float, optional
+        Sampling rate of array input (Epochs carry their own).
+    latent_dim : int, default=128
+        Width ``d`` of the latent states.
+    predictor : {"rope", "lstm", "gru", "transformer"}, default="rope"
+        The latent predictor (SPEC §5; the others are the ablation).
+    lambda_latent, lambda_cos, lambda_cls : float, default=1.0, 0.1, 0.1
+        Loss weights; ``lambda_cls=0`` is latent-only prediction and the only
+        setting that accepts ``y=None``.
+    ema_decay : float, default=0.995
+        Decay of the EMA target encoder, updated after every optimiser step.
+    lr, weight_decay : float, default=3e-4, 1e-4
+        AdamW settings (SPEC §10).
+    batch_size : int, default=64
+        Contexts per batch (a batch holds whole events, so this is converted
+        to the nearest number of events).
+    max_epochs : int, default=300
+        Epoch cap (the study allowed up to 10,000 on a GPU).
+    patience : int, default=100
+        Early stopping on the validation loss; the best epoch's weights are
+        restored at the end.
+    val_ratio : float, default=0.2
+        Fraction of whole events held out for validation (stratified by label
+        when labels are given). 0 disables validation and early stopping.
+    device : str, default="cpu"
+        Torch device; ``"cuda"`` trains on the GPU (skorch moves the data).
+    random_state : int, RandomState or None
+        Seeds the split, the weight initialisation and the shuffling.
+    verbose : int, default=1
+        skorch's epoch log; 0 is silent.
+    callbacks : list of skorch callbacks, optional
+        Extra callbacks (e.g. ``skorch.callbacks.Checkpoint``).
+    module_kwargs : dict, optional
+        Extra arguments of the backbone's constructor.
+    intent_kwargs, predictor_kwargs : dict, optional
+        Extra arguments of the intent branch and the predictor.
+
+    Attributes
+    ----------
+    module_ : TLPModule
+        The fitted stack; ``encoder_`` (online backbone + latent adaptation
+        layer), ``target_encoder_`` (EMA copy), ``intent_`` and ``predictor_``
+        are views of its parts.
+    history_ : skorch.History
+        Per-epoch losses: ``train_loss``, ``valid_loss`` and every term
+        (``train_latent_mse``, ``train_latent_cos``, ``train_cls``, …).
+    classes_ : ndarray
+        Labels seen in ``fit`` (empty when ``y`` is None).
+    n_chans_, window_size_, sfreq_ : int, int, float or None
+    backbone_class_ : type
+        The resolved backbone class.
+
+    Notes
+    -----
+    ``transform`` returns, per trial, the mean over the trial's windows of
+    the decoder features ``u_t = [S_t, c_t, w_t]`` (SPEC §6), a vector of
+    ``3 * latent_dim``; ``transform_windows`` returns them per window. So
+    ``Pipeline([make_preprocessing(sfreq), TLPPretrainer(EEGNetv4),
+    LogisticRegression()])`` is a linear-probe classifier.
+    """
+
+    def __init__(
+        self,
+        module="eegvid",
+        *,
+        n_history: int = 4,
+        window_size: int | None = None,
+        sfreq: float | None = None,
+        latent_dim: int = 128,
+        predictor: str = "rope",
+        lambda_latent: float = 1.0,
+        lambda_cos: float = 0.1,
+        lambda_cls: float = 0.1,
+        ema_decay: float = 0.995,
+        lr: float = 3e-4,
+        weight_decay: float = 1e-4,
+        batch_size: int = 64,
+        max_epochs: int = 300,
+        patience: int = 100,
+        val_ratio: float = 0.2,
+        device: str = "cpu",
+        random_state=None,
+        verbose: int = 1,
+        callbacks=None,
+        module_kwargs: dict | None = None,
+        intent_kwargs: dict | None = None,
+        predictor_kwargs: dict | None = None,
+    ):
+        self.module = module
+        self.n_history = n_history
+        self.window_size = window_size
+        self.sfreq = sfreq
+        self.latent_dim = latent_dim
+        self.predictor = predictor
+        self.lambda_latent = lambda_latent
+        self.lambda_cos = lambda_cos
+        self.lambda_cls = lambda_cls
+        self.ema_decay = ema_decay
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.patience = patience
+        self.val_ratio = val_ratio
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.callbacks = callbacks
+        self.module_kwargs = module_kwargs
+        self.intent_kwargs = intent_kwargs
+        self.predictor_kwargs = predictor_kwargs
+
+    # -- fitted views ------------------------------------------------------------
+    @property
+    def encoder_(self):
+        """Online encoder: the backbone with its latent adaptation layer."""
+        check_is_fitted(self, "module_")
+        return self.module_.encoder
+
+    @property
+    def target_encoder_(self):
+        """EMA copy of the encoder (the source of the Stage 1 targets)."""
+        check_is_fitted(self, "module_")
+        return self.module_.target_encoder
+
+    @property
+    def intent_(self):
+        """Intent branch ``G_psi``."""
+        check_is_fitted(self, "module_")
+        return self.module_.intent
+
+    @property
+    def predictor_(self):
+        """Latent predictor ``W_phi``."""
+        check_is_fitted(self, "module_")
+        return self.module_.predictor
+
+    # -- building ----------------------------------------------------------------
+    def build_module(self, n_outputs: int | None):
+        """Build the (unfitted) Stage 1 stack for the data seen in ``fit``.
+
+        Returns
+        -------
+        TLPModule
+        """
+        from .nn.backbone import attach_latent_adapter, build_backbone, resolve_backbone_class
+        from .nn.intent import IntentTransformer
+        from .nn.predictors import make_predictor
+        from .nn.tlp import TLPModule
+
+        if not isinstance(self.module, torch.nn.Module):
+            self.backbone_class_ = resolve_backbone_class(self.module)
+        else:
+            self.backbone_class_ = type(self.module)
+        backbone = build_backbone(
+            self.module,
+            n_chans=self.n_chans_,
+            n_outputs=max(int(n_outputs or 2), 2),
+            n_times=self.window_size_,
+            sfreq=self.sfreq_,
+            chs_info=_chs_info(self.ch_names_),
+            module_kwargs=self.module_kwargs,
+        )
+        encoder, _ = attach_latent_adapter(
+            backbone, self.latent_dim, n_chans=self.n_chans_, n_times=self.window_size_
+        )
+        intent = IntentTransformer(
+            self.latent_dim, n_outputs, self.n_history, **(self.intent_kwargs or {})
+        )
+        predictor = make_predictor(
+            self.predictor, self.latent_dim, self.n_history, **(self.predictor_kwargs or {})
+        )
+        return TLPModule(encoder, intent, predictor)
+
+    # -- fit -----------------------------------------------------------------------
+    def fit(self, X, y=None):
+        """Pretrain on trials.
+
+        Parameters
+        ----------
+        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials; each is one event. Lists hold variable-length trials.
+        y : array-like of shape (n_trials,), optional
+            Labels of any type (encoded internally). Required unless
+            ``lambda_cls == 0``.
+
+        Returns
+        -------
+        self : TLPPretrainer
+        """
+        from skorch.helper import predefined_split
+
+        from ._net import ContextNet, make_callbacks
+        from .nn.data import EventCollator, EventDataset
+        from .nn.objectives import Stage1Criterion
+
+        self._check_params()
+        X = self._validate_fit_input(X)
+        n_trials = len(X)
+        if y is None:
+            if self.lambda_cls:
+                raise ValueError(
+                    f"y is None but lambda_cls={self.lambda_cls}: the weak label guidance needs "
+                    "labels. Pass y, or set lambda_cls=0 for pure latent prediction."
+                )
+            self.classes_ = np.array([])
+            y_enc = np.full(n_trials, -1)
+            n_outputs = None
+        else:
+            y = check_labels(y, n_trials, min_classes=1)
+            encoder = LabelEncoder().fit(y)
+            self.classes_ = encoder.classes_
+            y_enc = encoder.transform(y)
+            n_outputs = len(self.classes_)
+        bank, counts = self._windows(X)
+        if counts.max() < 2:
+            raise ValueError(
+                f"Stage 1 needs trials of at least 2 windows (a history and its next window); "
+                f"every trial here has {int(counts.max())} window of {self.window_size_} samples. "
+                "Use longer trials or a smaller window_size."
+            )
+        train_events, val_events = self._split_events(n_trials, stratify=y_enc)
+        # Events of one window give no Stage 1 sample: leave them out.
+        train_events = train_events[counts[train_events] >= 2]
+        val_events = val_events[counts[val_events] >= 2]
+        self.train_events_, self.val_events_ = train_events, val_events
+        train_ds = EventDataset(bank, counts, y_enc, events=train_events)
+        has_valid = len(val_events) > 0
+        valid_ds = EventDataset(bank, counts, y_enc, events=val_events) if has_valid else None
+        collate = EventCollator(self.n_history, include_last=False)
+        with seeded(self.random_state):
+            module = self.build_module(n_outputs)
+            net = ContextNet(
+                module=module,
+                criterion=Stage1Criterion,
+                criterion__lambda_latent=self.lambda_latent,
+                criterion__lambda_cos=self.lambda_cos,
+                criterion__lambda_cls=self.lambda_cls,
+                optimizer=torch.optim.AdamW,
+                lr=self.lr,
+                optimizer__weight_decay=self.weight_decay,
+                batch_size=self._events_per_batch(counts[train_events] - 1),
+                max_epochs=self.max_epochs,
+                train_split=predefined_split(valid_ds) if has_valid else None,
+                iterator_train__shuffle=True,
+                iterator_train__collate_fn=collate,
+                iterator_valid__collate_fn=collate,
+                callbacks=make_callbacks(
+                    STAGE1_TERMS if n_outputs else STAGE1_TERMS[:2],
+                    patience=self.patience,
+                    has_valid=has_valid,
+                    decay=self.ema_decay,
+                    extra=self.callbacks,
+                ),
+                device=self.device,
+                verbose=self.verbose,
+            )
+            net.fit(train_ds, y=None)
+        self.module_ = net.module_
+        self.history_ = net.history
+        self.n_outputs_ = n_outputs
+        return self
+
+    def _check_params(self):
+        if int(self.n_history) < 1:
+            raise ValueError(f"n_history must be >= 1, got {self.n_history}.")
+        if not 0 <= float(self.ema_decay) <= 1:
+            raise ValueError(f"ema_decay must be in [0, 1], got {self.ema_decay}.")
+        if self.lambda_cls < 0:
+            raise ValueError(f"lambda_cls must be >= 0, got {self.lambda_cls}.")
+
+    # -- transform ---------------------------------------------------------------
+    def transform_windows(self, X) -> np.ndarray:
+        """Decoder features ``[S_t, c_t, w_t]`` of every window.
+
+        Returns
+        -------
+        ndarray of shape (n_windows_total, 3 * latent_dim)
+            Windows in trial order (see :meth:`window_trial_index`).
+        """
+        X = self._validate_predict_input(X)
+        bank, counts = self._windows(X)
+        out = self._forward_all(
+            self.module_, bank, counts, ["s_current", "c", "w"], self._events_per_batch(counts)
+        )
+        return np.concatenate([out["s_current"], out["c"], out["w"]], axis=1)
+
+    def transform(self, X) -> np.ndarray:
+        """Per-trial features: the mean over its windows of ``[S_t, c_t, w_t]``.
+
+        Returns
+        -------
+        ndarray of shape (n_trials, 3 * latent_dim)
+        """
+        feats = self.transform_windows(X)
+        index = self.window_trial_index(X)
+        n_trials = int(index.max()) + 1
+        sums = np.zeros((n_trials, feats.shape[1]), dtype=np.float64)
+        np.add.at(sums, index, feats)
+        return (sums / np.bincount(index, minlength=n_trials)[:, None]).astype(np.float32)
+
+    def window_trial_index(self, X) -> np.ndarray:
+        """Trial index of each window returned by :meth:`transform_windows`."""
+        check_is_fitted(self, "module_")
+        X = self._validate_predict_input(X)
+        _, counts = self._windows(X)
+        return np.repeat(np.arange(len(counts)), counts)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        tags.input_tags.two_d_array = False
+        tags.target_tags.required = False
+        tags.non_deterministic = False
+        return tags
+
+
+def _chs_info(ch_names):
+    if not ch_names:
+        return None
+    return [{"ch_name": name} for name in ch_names]

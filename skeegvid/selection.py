@@ -1,0 +1,572 @@
+"""Candidate-constrained target selection (SPEC §8).
+
+A scene image is divided into the decoder's ``(N, M)`` grid; each segmented
+object is assigned to the cell that holds most of its mask's pixels
+(:func:`masks_to_cells`). With candidate cells ``g(o_1) .. g(o_J)`` and EEG
+scores ``l`` over all ``N * M`` cells, the chosen object is
+``argmax_j l[g(o_j)]`` (:class:`CandidateSelector`). The segmenter only
+proposes candidates; the EEG decides. Chance is ``1 / J``.
+
+The selector wraps any fitted scikit-learn classifier whose ``classes_`` are
+grid-cell indices and that has ``decision_function`` (or ``predict_proba``,
+whose log is used). Per-window selection, the study's endpoint, needs the
+decoder's window methods: ``decision_function_windows`` (or
+``predict_proba_windows``) and ``window_trial_index``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from sklearn.base import BaseEstimator, clone
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.validation import check_is_fitted
+
+from .segmenters import ClassicalSegmenter, SAMSegmenter, Segmenter, check_image
+
+__all__ = [
+    "CandidateSelector",
+    "ClassicalSegmenter",
+    "SAMSegmenter",
+    "Segmenter",
+    "cell_index_map",
+    "masks_to_cells",
+]
+
+
+def _check_grid_shape(grid_shape) -> tuple[int, int]:
+    try:
+        n_rows, n_cols = (int(v) for v in grid_shape)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
+        ) from None
+    if n_rows < 1 or n_cols < 1 or n_rows * n_cols < 2:
+        raise ValueError(f"grid_shape must hold at least 2 cells, got {grid_shape!r}.")
+    return n_rows, n_cols
+
+
+def cell_index_map(image_shape: tuple[int, int], grid_shape=(6, 8)) -> np.ndarray:
+    """Grid cell of every pixel of an ``(H, W)`` image.
+
+    Pixel ``(r, c)`` belongs to row ``floor(r * N / H)`` and column
+    ``floor(c * M / W)`` of the ``(N, M)`` grid, i.e. to cell
+    ``row * M + col``. When ``H`` (``W``) is not a multiple of ``N`` (``M``),
+    rows (columns) of cells therefore differ by at most one pixel in height
+    (width); the split is exact and covers every pixel once.
+
+    Parameters
+    ----------
+    image_shape : (int, int)
+        ``(H, W)``.
+    grid_shape : (int, int), default=(6, 8)
+        ``(N, M)``.
+
+    Returns
+    -------
+    cells : ndarray of shape (H, W), int64
+    """
+    n_rows, n_cols = _check_grid_shape(grid_shape)
+    height, width = (int(v) for v in image_shape)
+    if height < 1 or width < 1:
+        raise ValueError(f"image_shape must be positive, got {image_shape!r}.")
+    row_of = (np.arange(height, dtype=np.int64) * n_rows) // height
+    col_of = (np.arange(width, dtype=np.int64) * n_cols) // width
+    return row_of[:, None] * n_cols + col_of[None, :]
+
+
+def masks_to_cells(masks, grid_shape=(6, 8), image_shape: tuple[int, int] | None = None):
+    """Assign each object mask to the grid cell holding most of its pixels (SPEC §8).
+
+    Parameters
+    ----------
+    masks : array-like of shape (n_objects, H, W)
+        One mask per object; non-zero (``True``) pixels belong to the object.
+    grid_shape : (int, int), default=(6, 8)
+        ``(N, M)`` grid; cells are numbered row-major, cell ``i`` is row
+        ``i // M``, column ``i % M``. Pixel ``(r, c)`` is in row
+        ``floor(r * N / H)`` and column ``floor(c * M / W)`` (see
+        :func:`cell_index_map`), which handles image sizes that are not
+        multiples of the grid.
+    image_shape : (int, int), optional
+        If given, the masks must have this ``(H, W)`` (e.g. the image's).
+
+    Returns
+    -------
+    cells : ndarray of shape (n_objects,), int64
+        A mask split evenly between several cells goes to the lowest cell
+        index among them (deterministic tie-break).
+
+    Raises
+    ------
+    ValueError
+        If ``masks`` is not 3-D, does not match ``image_shape``, or a mask is
+        empty (the message names the object index).
+
+    Examples
+    --------
+    >>> masks = np.zeros((1, 6, 8), dtype=bool)
+    >>> masks[0, 2, 3:5] = True  # two pixels in cell 19, none elsewhere
+    >>> masks_to_cells(masks).tolist()
+    [19]
+    """
+    masks = np.asarray(masks)
+    if masks.ndim != 3:
+        hint = " Wrap a single mask as masks[None]." if masks.ndim == 2 else ""
+        raise ValueError(
+            f"masks must be a stack of shape (n_objects, H, W), got an array of shape "
+            f"{masks.shape}.{hint}"
+        )
+    n_rows, n_cols = _check_grid_shape(grid_shape)
+    n_objects, height, width = masks.shape
+    if image_shape is not None and (height, width) != tuple(int(v) for v in image_shape[:2]):
+        raise ValueError(
+            f"The masks are {height}x{width} pixels but the image is "
+            f"{image_shape[0]}x{image_shape[1]}: masks must have the image's size."
+        )
+    masks = masks != 0
+    cell_map = cell_index_map((height, width), (n_rows, n_cols)).ravel()
+    cells = np.empty(n_objects, dtype=np.int64)
+    for j in range(n_objects):
+        counts = np.bincount(cell_map[masks[j].ravel()], minlength=n_rows * n_cols)
+        if counts.sum() == 0:
+            raise ValueError(f"Mask of object {j} is empty: it cannot be assigned to a cell.")
+        cells[j] = int(np.argmax(counts))  # first maximum = lowest cell index
+    return cells
+
+
+def _num_samples(X) -> int:
+    if hasattr(X, "shape") and len(getattr(X, "shape", ())) > 0:
+        return int(X.shape[0])
+    try:
+        return len(X)
+    except TypeError:
+        raise TypeError(
+            f"X must be an array or a list of trials, got {type(X).__name__}."
+        ) from None
+
+
+def _is_int_like(values: np.ndarray) -> bool:
+    return values.dtype != bool and (
+        np.issubdtype(values.dtype, np.integer)
+        or (
+            np.issubdtype(values.dtype, np.floating)
+            and np.all(np.isfinite(values))
+            and np.all(values == np.round(values))
+        )
+    )
+
+
+class CandidateSelector(BaseEstimator):
+    """Choose the target among candidate objects with an EEG decoder (SPEC §8).
+
+    The decoder scores every grid cell; the selector restricts those scores
+    to the cells of the candidate objects and picks the best candidate:
+    ``argmax_j l[g(o_j)]``.
+
+    Parameters
+    ----------
+    decoder : sklearn classifier or None, default=None
+        Any classifier on the user's ``X`` whose ``classes_`` are grid-cell
+        indices (integers in ``0..N*M-1``) and that has ``decision_function``
+        or ``predict_proba`` (its log is used; ``decision_function`` is
+        preferred when both exist). An already fitted decoder is used as is
+        by :meth:`fit`; an unfitted one is cloned and fitted. ``None`` means
+        ``skeegvid.EEGVIDClassifier(grid_shape=grid_shape)``.
+    grid_shape : (int, int), default=(6, 8)
+        ``(N, M)`` grid shared by the decoder's labels and the scene images.
+    segmenter : object with ``segment(image) -> masks``, optional
+        Needed only when candidates are given as images (e.g.
+        :class:`ClassicalSegmenter`, :class:`SAMSegmenter`). A plain callable
+        ``image -> masks`` works too.
+
+    Attributes
+    ----------
+    decoder_ : classifier
+        The fitted decoder.
+    n_cells_ : int
+        ``N * M``.
+    cell_columns_ : ndarray of shape (n_cells_,)
+        Column of each cell in the decoder's score matrix, ``-1`` for cells
+        the decoder has no class for.
+
+    Notes
+    -----
+    ``candidates`` (in :meth:`predict`, :meth:`score`, …) takes one of:
+
+    * per trial, a list of cell indices (lengths may differ between trials),
+      or a 2-D integer array ``(n_trials, J)``;
+    * per trial, a boolean mask stack ``(J, H, W)`` (mapped with
+      :func:`masks_to_cells`), or a 4-D array ``(n_trials, J, H, W)``;
+    * per trial, an RGB image ``(H, W, 3)`` when a ``segmenter`` is set (it
+      is segmented, then mapped), or a 4-D array ``(n_trials, H, W, 3)``;
+    * a SINGLE candidate set (a flat list/1-D array of cells, one mask stack,
+      or one image), which is broadcast to every trial.
+
+    A 3-D array is read as an image when a segmenter is set, its last axis
+    has length 3 and its dtype is not bool; otherwise as a mask stack.
+    Two candidates in the same cell get the same score; the choice is then
+    the lower index ``j``, and scoring counts a trial (window) correct when
+    the chosen candidate's cell is the true object's cell, which is SPEC §8's
+    "the true object's cell has the top score among the candidates".
+
+    Examples
+    --------
+    >>> from sklearn.linear_model import LogisticRegression
+    >>> rng = np.random.default_rng(0)
+    >>> y = np.repeat(np.arange(4), 20)
+    >>> X = rng.normal(size=(80, 2)) + 3 * np.c_[y // 2, y % 2]
+    >>> sel = CandidateSelector(LogisticRegression(), grid_shape=(2, 2)).fit(X, y)
+    >>> sel.predict(X[:2], [[3, 0], [1, 2, 0]]).tolist()
+    [1, 2]
+    """
+
+    def __init__(self, decoder=None, grid_shape=(6, 8), segmenter=None):
+        self.decoder = decoder
+        self.grid_shape = grid_shape
+        self.segmenter = segmenter
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, X, y=None):
+        """Fit the decoder (or adopt an already fitted one).
+
+        Parameters
+        ----------
+        X : array-like
+            EEG trials in whatever form the decoder takes.
+        y : array-like of shape (n_trials,), optional
+            Cell labels, passed to the decoder's ``fit``. When the decoder is
+            already fitted, ``X`` and ``y`` are ignored.
+
+        Returns
+        -------
+        self : CandidateSelector
+        """
+        n_rows, n_cols = _check_grid_shape(self.grid_shape)
+        decoder = self.decoder
+        if decoder is None:
+            decoder = self._default_decoder((n_rows, n_cols))
+        if not hasattr(decoder, "fit"):
+            raise TypeError(
+                f"decoder must be a scikit-learn classifier, got {type(decoder).__name__}."
+            )
+        try:
+            check_is_fitted(decoder)
+            fitted = decoder
+        except NotFittedError:
+            fitted = clone(decoder).fit(X, y)
+        if not (hasattr(fitted, "decision_function") or hasattr(fitted, "predict_proba")):
+            raise TypeError(
+                f"{type(fitted).__name__} has neither decision_function nor predict_proba; "
+                "the selector needs per-cell scores."
+            )
+        classes = np.asarray(getattr(fitted, "classes_", None))
+        n_cells = n_rows * n_cols
+        if classes.ndim != 1 or classes.size < 2 or not _is_int_like(classes):
+            raise ValueError(
+                f"The decoder's classes_ must be grid-cell indices (integers in 0..{n_cells - 1}), "
+                f"got {classes!r}."
+            )
+        classes = classes.astype(np.int64)
+        bad = classes[(classes < 0) | (classes >= n_cells)]
+        if bad.size:
+            raise ValueError(
+                f"The decoder's classes_ {bad.tolist()} are outside the {n_rows}x{n_cols} grid "
+                f"(cells 0..{n_cells - 1})."
+            )
+        decoder_grid = getattr(fitted, "grid_shape", None)
+        if decoder_grid is not None and tuple(decoder_grid) != (n_rows, n_cols):
+            raise ValueError(
+                f"The decoder uses grid_shape={tuple(decoder_grid)} but the selector "
+                f"grid_shape={(n_rows, n_cols)}."
+            )
+        columns = np.full(n_cells, -1, dtype=np.int64)
+        columns[classes] = np.arange(len(classes))
+        self.decoder_ = fitted
+        self.n_cells_ = n_cells
+        self.cell_columns_ = columns
+        return self
+
+    @staticmethod
+    def _default_decoder(grid_shape):
+        try:
+            import skeegvid
+
+            cls = getattr(skeegvid, "EEGVIDClassifier", None)
+            if cls is None:
+                from skeegvid.classifier import EEGVIDClassifier as cls
+        except ImportError as exc:
+            raise ImportError(
+                "decoder=None needs skeegvid.EEGVIDClassifier, which could not be imported; "
+                "pass any fitted or unfitted scikit-learn classifier as decoder."
+            ) from exc
+        return cls(grid_shape=grid_shape)
+
+    # --------------------------------------------------------------- scores
+    def _scores(self, X, windows: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Decoder scores (n_rows, n_classes) and, for windows, each row's trial."""
+        check_is_fitted(self, "decoder_")
+        dec = self.decoder_
+        n_classes = len(dec.classes_)
+        trial_index = None
+        if windows:
+            has_scores = hasattr(dec, "decision_function_windows") or hasattr(
+                dec, "predict_proba_windows"
+            )
+            if not has_scores or not hasattr(dec, "window_trial_index"):
+                raise AttributeError(
+                    f"Per-window selection is unavailable: {type(dec).__name__} lacks "
+                    "decision_function_windows (or predict_proba_windows) and "
+                    "window_trial_index. Use predict/score for trial-level selection."
+                )
+            if hasattr(dec, "decision_function_windows"):
+                scores = np.asarray(dec.decision_function_windows(X), dtype=np.float64)
+            else:
+                scores = _safe_log(dec.predict_proba_windows(X))
+            trial_index = np.asarray(dec.window_trial_index(X))
+        elif hasattr(dec, "decision_function"):
+            scores = np.asarray(dec.decision_function(X), dtype=np.float64)
+        else:
+            scores = _safe_log(dec.predict_proba(X))
+        if scores.ndim == 1 and n_classes == 2:
+            # Binary sklearn decision_function: positive favours classes_[1].
+            scores = np.column_stack([-scores, scores]) / 2.0
+        if scores.ndim != 2 or scores.shape[1] != n_classes:
+            raise ValueError(
+                f"The decoder returned scores of shape {scores.shape}; expected "
+                f"(n, {n_classes}) for its {n_classes} classes."
+            )
+        if trial_index is not None and trial_index.shape != (len(scores),):
+            raise ValueError(
+                f"window_trial_index gave shape {trial_index.shape} for {len(scores)} windows."
+            )
+        return scores, trial_index
+
+    def cell_scores(self, X) -> np.ndarray:
+        """Decoder scores on the full grid, ``(n_trials, n_cells_)``.
+
+        Cells the decoder has no class for are NaN. These are the scores the
+        selection uses (``decision_function`` or log-probabilities).
+        """
+        scores, _ = self._scores(X, windows=False)
+        full = np.full((len(scores), self.n_cells_), np.nan)
+        has = self.cell_columns_ >= 0
+        full[:, has] = scores[:, self.cell_columns_[has]]
+        return full
+
+    # ----------------------------------------------------------- candidates
+    def _resolve_candidates(self, candidates, n_trials: int | None) -> list[np.ndarray]:
+        """Candidate cells per trial (list of int arrays), validated against the grid."""
+        n_rows, n_cols = _check_grid_shape(self.grid_shape)
+        if candidates is None:
+            raise ValueError("candidates is required.")
+        if isinstance(candidates, np.ndarray):
+            if candidates.ndim <= 1 or (candidates.ndim == 3):
+                per_trial, single = [candidates], True
+            elif candidates.ndim in (2, 4):
+                per_trial, single = list(candidates), False
+            else:
+                raise ValueError(
+                    f"candidates as an array must be 1-D to 4-D, got shape {candidates.shape}."
+                )
+        elif isinstance(candidates, Sequence) and not isinstance(candidates, str):
+            if len(candidates) > 0 and all(np.ndim(c) == 0 for c in candidates):
+                per_trial, single = [candidates], True
+            else:
+                per_trial, single = list(candidates), False
+        else:
+            raise TypeError(
+                "candidates must be a list (one entry per trial) of cell lists, mask stacks "
+                f"or images, or one such set for all trials; got {type(candidates).__name__}."
+            )
+        if not single and n_trials is not None and len(per_trial) != n_trials:
+            raise ValueError(
+                f"candidates has {len(per_trial)} entries but X has {n_trials} trials: give "
+                "one candidate set per trial (or a single set for all trials)."
+            )
+        cells = [
+            self._entry_to_cells(entry, i, (n_rows, n_cols)) for i, entry in enumerate(per_trial)
+        ]
+        if single and n_trials is not None:
+            cells = cells * n_trials
+        return cells
+
+    def _entry_to_cells(self, entry, i: int, grid_shape) -> np.ndarray:
+        n_cells = grid_shape[0] * grid_shape[1]
+        arr = np.asarray(entry)
+        if arr.ndim == 3:
+            is_image = self.segmenter is not None and arr.shape[-1] == 3 and arr.dtype != bool
+            if is_image:
+                image = check_image(arr)
+                seg = self.segmenter
+                masks = seg.segment(arr) if hasattr(seg, "segment") else seg(arr)
+                masks = np.asarray(masks)
+                if masks.ndim == 3 and masks.shape[0] == 0:
+                    raise ValueError(f"The segmenter found no object in the image of trial {i}.")
+                try:
+                    cells = masks_to_cells(masks, grid_shape, image_shape=image.shape[:2])
+                except ValueError as exc:
+                    raise ValueError(f"Segmenter output for trial {i}: {exc}") from None
+            else:
+                if arr.shape[0] == 0:
+                    raise ValueError(f"Trial {i} has an empty mask stack (no candidates).")
+                try:
+                    cells = masks_to_cells(arr, grid_shape)
+                except ValueError as exc:
+                    raise ValueError(f"Candidates of trial {i}: {exc}") from None
+        elif arr.ndim <= 1:
+            arr = arr.ravel()
+            if arr.size == 0:
+                raise ValueError(f"Trial {i} has no candidates.")
+            if not _is_int_like(arr):
+                raise ValueError(
+                    f"Candidate cells of trial {i} must be integers, got {arr.tolist()!r}."
+                )
+            cells = arr.astype(np.int64)
+        else:
+            raise ValueError(
+                f"Candidates of trial {i} must be a list of cells, a mask stack (J, H, W) or "
+                f"an image (H, W, 3) with a segmenter; got an array of shape {arr.shape}."
+            )
+        outside = cells[(cells < 0) | (cells >= n_cells)]
+        if outside.size:
+            raise ValueError(
+                f"Candidate cells {outside.tolist()} of trial {i} are outside the "
+                f"{grid_shape[0]}x{grid_shape[1]} grid (cells 0..{n_cells - 1})."
+            )
+        if hasattr(self, "cell_columns_"):
+            unknown = cells[self.cell_columns_[cells] < 0]
+            if unknown.size:
+                raise ValueError(
+                    f"Candidate cells {unknown.tolist()} of trial {i} are not among the "
+                    "decoder's classes_; it cannot score them."
+                )
+        return cells
+
+    # ------------------------------------------------------------- predict
+    def _candidate_scores(self, scores: np.ndarray, cells: list[np.ndarray]) -> list[np.ndarray]:
+        return [row[self.cell_columns_[c]] for row, c in zip(scores, cells, strict=True)]
+
+    def decision_function(self, X, candidates) -> list[np.ndarray]:
+        """Decoder scores of each trial's candidates.
+
+        Returns
+        -------
+        scores : list of ndarray
+            ``scores[i][j]`` is the score of candidate ``j`` of trial ``i``.
+        """
+        scores, _ = self._scores(X, windows=False)
+        cells = self._resolve_candidates(candidates, len(scores))
+        return self._candidate_scores(scores, cells)
+
+    def predict(self, X, candidates) -> np.ndarray:
+        """Index of the chosen candidate in each trial, ``(n_trials,)``.
+
+        The choice is ``argmax_j`` of the decoder's scores at the candidates'
+        cells (ties: the lowest ``j``). See the class Notes for ``candidates``.
+        """
+        return np.array(
+            [int(np.argmax(s)) for s in self.decision_function(X, candidates)], dtype=np.int64
+        )
+
+    def _window_candidates(self, X, candidates):
+        scores, trial_index = self._scores(X, windows=True)
+        n_trials = _num_samples(X)
+        if trial_index.size and (trial_index.min() < 0 or trial_index.max() >= n_trials):
+            raise ValueError("window_trial_index refers to trials outside X.")
+        cells = self._resolve_candidates(candidates, n_trials)
+        return scores, trial_index, cells
+
+    def predict_windows(self, X, candidates) -> np.ndarray:
+        """Chosen candidate for every window, ``(n_windows_total,)``.
+
+        Windows are in the decoder's order (trial by trial); each window uses
+        its trial's candidates. Needs the decoder's window methods.
+        """
+        scores, trial_index, cells = self._window_candidates(X, candidates)
+        cols = self.cell_columns_
+        return np.array(
+            [
+                int(np.argmax(row[cols[cells[t]]]))
+                for row, t in zip(scores, trial_index, strict=True)
+            ],
+            dtype=np.int64,
+        )
+
+    # --------------------------------------------------------------- score
+    def _check_y_object(self, y_object, cells: list[np.ndarray]) -> np.ndarray:
+        y_object = np.asarray(y_object)
+        if y_object.shape != (len(cells),):
+            raise ValueError(
+                f"y_object must hold one candidate index per trial ({len(cells)}), got shape "
+                f"{y_object.shape}."
+            )
+        if not _is_int_like(y_object):
+            raise ValueError("y_object must hold integer candidate indices.")
+        y_object = y_object.astype(np.int64)
+        sizes = np.array([len(c) for c in cells])
+        bad = np.flatnonzero((y_object < 0) | (y_object >= sizes))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"y_object[{i}] = {y_object[i]} but trial {i} has {sizes[i]} candidates."
+            )
+        return y_object
+
+    def score(self, X, y_object, candidates) -> float:
+        """Trial-level selection accuracy.
+
+        Parameters
+        ----------
+        X : array-like
+            EEG trials.
+        y_object : array-like of shape (n_trials,)
+            Index of the true object among each trial's candidates.
+        candidates
+            See the class Notes.
+
+        Returns
+        -------
+        accuracy : float
+            Fraction of trials whose chosen candidate is in the true object's cell.
+        """
+        scores, _ = self._scores(X, windows=False)
+        cells = self._resolve_candidates(candidates, len(scores))
+        y_object = self._check_y_object(y_object, cells)
+        chosen = [int(np.argmax(s)) for s in self._candidate_scores(scores, cells)]
+        hits = [c[j] == c[t] for c, j, t in zip(cells, chosen, y_object, strict=True)]
+        return float(np.mean(hits))
+
+    def score_windows(self, X, y_object, candidates) -> float:
+        """Window-level selection accuracy, the endpoint of SPEC §8.
+
+        Windows whose true object's cell has the top score among the
+        candidates, divided by all windows. ``y_object`` is per trial
+        ``(n_trials,)`` and applies to every window of the trial.
+        """
+        scores, trial_index, cells = self._window_candidates(X, candidates)
+        y_object = self._check_y_object(y_object, cells)
+        cols = self.cell_columns_
+        hits = []
+        for row, t in zip(scores, trial_index, strict=True):
+            c = cells[t]
+            hits.append(c[int(np.argmax(row[cols[c]]))] == c[y_object[t]])
+        if not hits:
+            raise ValueError("The decoder returned no windows.")
+        return float(np.mean(hits))
+
+    def chance_level(self, candidates, n_trials: int | None = None) -> float:
+        """Chance selection accuracy: the mean over trials of ``1 / J_i``.
+
+        ``J_i`` counts trial ``i``'s distinct candidate cells (its number of
+        candidates when they are in distinct cells, the usual case). Needs
+        no fitted decoder; a single candidate set gives ``1 / J``.
+        """
+        cells = self._resolve_candidates(candidates, n_trials)
+        return float(np.mean([1.0 / len(np.unique(c)) for c in cells]))
+
+
+def _safe_log(proba) -> np.ndarray:
+    proba = np.asarray(proba, dtype=np.float64)
+    return np.log(np.clip(proba, np.finfo(np.float64).tiny, None))
