@@ -128,6 +128,23 @@ class ContextEstimatorMixin:
     def _windows(self, X):
         return to_windows(X, self.window_size_)
 
+    # -- saving ------------------------------------------------------------------
+    def save(self, path, **kwargs):
+        """Save without pickle (JSON + safetensors); see :func:`skeegvid.persistence.save`."""
+        from .persistence import save
+
+        return save(self, path, **kwargs)
+
+    @classmethod
+    def load(cls, path, **kwargs):
+        """Load a save of this class; see :func:`skeegvid.persistence.load`."""
+        from .persistence import load
+
+        est = load(path, **kwargs)
+        if not isinstance(est, cls):
+            raise TypeError(f"{path} holds a {type(est).__name__}, not a {cls.__name__}.")
+        return est
+
     # -- pickling ----------------------------------------------------------------
     def __getstate__(self):
         state = self.__dict__.copy()

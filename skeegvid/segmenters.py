@@ -78,7 +78,11 @@ class ClassicalSegmenter:
        ``border`` pixels around the image edge; a plane absorbs lighting
        gradients.
     2. Each pixel's colour difference (CIE76 ΔE) to the modelled table is
-       thresholded with Otsu's method, never below ``min_contrast``.
+       thresholded at the table's own spread, ``median + noise_factor * σ``
+       of the border pixels' ΔE (σ from the median absolute deviation), and
+       never below ``min_contrast``. (Otsu's threshold was tried and rejected:
+       with a few high-contrast objects it rises above the low-contrast
+       ones, e.g. cyan on a grey table.)
     3. Morphological opening/closing and hole filling clean the foreground,
        connected components are labelled and regions smaller than
        ``min_area`` pixels are dropped.
@@ -93,8 +97,10 @@ class ClassicalSegmenter:
     min_area : int, default=80
         Regions with fewer pixels are dropped (noise, specks).
     min_contrast : float, default=12.0
-        Lowest ΔE (CIELAB units) that counts as foreground, whatever Otsu says;
-        it keeps an object-free table from being split into noise.
+        Lowest ΔE (CIELAB units) that counts as foreground, whatever the
+        table's noise; it keeps an object-free table from being split into noise.
+    noise_factor : float, default=6.0
+        Threshold in robust standard deviations of the table's ΔE above its median.
     border : int, default=4
         Width in pixels of the image-edge band used to model the table.
     opening_radius : int, default=1
@@ -116,6 +122,7 @@ class ClassicalSegmenter:
         self,
         min_area: int = 80,
         min_contrast: float = 12.0,
+        noise_factor: float = 6.0,
         border: int = 4,
         opening_radius: int = 1,
         closing_radius: int = 2,
@@ -123,6 +130,7 @@ class ClassicalSegmenter:
     ):
         self.min_area = min_area
         self.min_contrast = min_contrast
+        self.noise_factor = noise_factor
         self.border = border
         self.opening_radius = opening_radius
         self.closing_radius = closing_radius
@@ -131,6 +139,7 @@ class ClassicalSegmenter:
     def __repr__(self) -> str:
         return (
             f"ClassicalSegmenter(min_area={self.min_area}, min_contrast={self.min_contrast}, "
+            f"noise_factor={self.noise_factor}, "
             f"border={self.border}, opening_radius={self.opening_radius}, "
             f"closing_radius={self.closing_radius}, max_objects={self.max_objects})"
         )
@@ -185,16 +194,19 @@ class ClassicalSegmenter:
             when ``max_objects`` is set. ``n_objects`` may be 0.
         """
         from scipy.ndimage import binary_closing, binary_fill_holes, binary_opening
-        from skimage.filters import threshold_otsu
         from skimage.measure import label
         from skimage.morphology import disk
 
         distance = self.background_distance(image)
         height, width = distance.shape
-        if np.ptp(distance) > 0:
-            threshold = max(float(threshold_otsu(distance)), float(self.min_contrast))
-        else:
-            threshold = float(self.min_contrast)
+        b = int(self.border)
+        edge = np.concatenate(
+            [distance[:b].ravel(), distance[-b:].ravel(), distance[b:-b, :b].ravel()]
+            + [distance[b:-b, -b:].ravel()]
+        )
+        median = float(np.median(edge))
+        sigma = 1.4826 * float(np.median(np.abs(edge - median)))
+        threshold = max(median + float(self.noise_factor) * sigma, float(self.min_contrast))
         foreground = distance > threshold
         if self.opening_radius:
             foreground = binary_opening(foreground, structure=disk(int(self.opening_radius)))

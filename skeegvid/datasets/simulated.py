@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
 from scipy.ndimage import uniform_filter1d
 from sklearn.utils import Bunch, check_random_state
 
@@ -48,25 +49,24 @@ _ALPHA_MIX = np.array([0.35, 0.35, 1.0, 1.0])
 
 def _pink_noise(rng: np.random.Generator, n_chans: int, n_samples: int) -> np.ndarray:
     """Unit-variance noise with a 1/f power spectrum (per channel)."""
-    white = rng.standard_normal((n_chans, n_samples))
-    spec = np.fft.rfft(white, axis=1)
-    freqs = np.fft.rfftfreq(n_samples)
-    scale = np.ones_like(freqs)
-    scale[1:] = 1.0 / np.sqrt(freqs[1:] * n_samples)  # 1/f power
-    scale[0] = 0.0
-    pink = np.fft.irfft(spec * scale, n=n_samples, axis=1)
+    n_fft = next_fast_len(n_samples, real=True)  # odd lengths make the FFT slow
+    spec = rfft(rng.standard_normal((n_chans, n_fft)), axis=1)
+    freqs = rfftfreq(n_fft)
+    scale = np.zeros_like(freqs)
+    scale[1:] = 1.0 / np.sqrt(freqs[1:] * n_fft)  # 1/f power, no DC
+    pink = irfft(spec * scale, n=n_fft, axis=1)[:, :n_samples]
     return pink / pink.std(axis=1, keepdims=True)
 
 
 def _lowpass_noise(
     rng: np.random.Generator, n_chans: int, n_samples: int, sfreq: float, fmax: float
 ) -> np.ndarray:
-    """Unit-variance noise band-limited to ``[0, fmax]`` Hz (drifts, envelopes)."""
-    spec = np.fft.rfft(rng.standard_normal((n_chans, n_samples)), axis=1)
-    freqs = np.fft.rfftfreq(n_samples, d=1.0 / sfreq)
-    spec[:, freqs > fmax] = 0.0
-    spec[:, 0] = 0.0
-    out = np.fft.irfft(spec, n=n_samples, axis=1)
+    """Unit-variance noise band-limited to ``(0, fmax]`` Hz (drifts, envelopes)."""
+    n_fft = next_fast_len(n_samples, real=True)
+    spec = rfft(rng.standard_normal((n_chans, n_fft)), axis=1)
+    freqs = rfftfreq(n_fft, d=1.0 / sfreq)
+    spec[:, (freqs > fmax) | (freqs == 0)] = 0.0
+    out = irfft(spec, n=n_fft, axis=1)[:, :n_samples]
     return out / (out.std(axis=1, keepdims=True) + 1e-30)
 
 
@@ -101,7 +101,7 @@ def _day_recording(
     lead = int(round(1.0 * sfreq))
     onsets = np.empty(len(labels), dtype=np.int64)
     t = lead
-    for i, (dur, gap) in enumerate(zip(durations, iti)):
+    for i, (dur, gap) in enumerate(zip(durations, iti, strict=True)):
         onsets[i] = t
         t += int(dur) + int(round(gap * sfreq))
     n_samples = t + lead
@@ -109,11 +109,12 @@ def _day_recording(
     # Gaze trace in normalised units: -1..1 from the left/bottom to the
     # right/top edge of the grid; 0 is the fixation cross between cues.
     gaze = np.zeros((2, n_samples))
-    drift_rate = 0.5  # fraction of the eccentricity lost per second of fixation
-    for label, onset, dur in zip(labels, onsets, durations):
+    drift_rate = 1.0  # fraction of the eccentricity lost per second of fixation
+    half_w, half_h = max((n_cols - 1) / 2, 0.5), max((n_rows - 1) / 2, 0.5)  # 1-cell axes
+    for label, onset, dur in zip(labels, onsets, durations, strict=True):
         row, col = divmod(int(label), n_cols)
-        h = (col - (n_cols - 1) / 2) / max((n_cols - 1) / 2, 1.0)
-        v = -(row - (n_rows - 1) / 2) / max((n_rows - 1) / 2, 1.0)
+        h = (col - (n_cols - 1) / 2) / half_w
+        v = -(row - (n_rows - 1) / 2) / half_h
         target = np.array([h, v]) + calib + rng.normal(0.0, 0.06, 2)  # pointing error
         start = onset + int(round(rng.uniform(0.15, 0.3) * sfreq))  # saccade latency
         stop = onset + int(dur)
@@ -133,7 +134,7 @@ def _day_recording(
         _EOG_H * _H_MIX[:, None] * gaze[0][None, :] + _EOG_V * _V_MIX[:, None] * gaze[1][None, :]
     )
 
-    # Blinks: half-cosine bumps of 200–400 ms, 60–150 µV on the frontal pair.
+    # Blinks: raised-cosine bumps of 200–400 ms, 60–150 µV on the frontal pair.
     blinks = np.zeros(n_samples)
     n_blinks = rng.poisson(blink_rate * n_samples / sfreq)
     for b_onset in rng.integers(0, n_samples, n_blinks):
@@ -153,9 +154,13 @@ def _day_recording(
     # Background: pink noise (partly common to all channels) and slow drift.
     pink = 0.8 * _pink_noise(rng, n_chans, n_samples) + 0.6 * _pink_noise(rng, 1, n_samples)
     background = 8e-6 * noise_level * pink
-    drift = 6e-6 * drift_level * (
-        0.7 * _lowpass_noise(rng, n_chans, n_samples, sfreq, 0.05)
-        + 0.7 * _lowpass_noise(rng, 1, n_samples, sfreq, 0.05)
+    drift = (
+        6e-6
+        * drift_level
+        * (
+            0.7 * _lowpass_noise(rng, n_chans, n_samples, sfreq, 0.05)
+            + 0.7 * _lowpass_noise(rng, 1, n_samples, sfreq, 0.05)
+        )
     )
 
     data = gain[:, None] * (eog + blink_part + alpha + background + drift) + dc_offset[:, None]
@@ -166,7 +171,8 @@ def _check_grid(grid_shape) -> tuple[int, int]:
     try:
         n_rows, n_cols = (int(v) for v in grid_shape)
     except (TypeError, ValueError):
-        raise ValueError(f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}.") from None
+        msg = f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
+        raise ValueError(msg) from None
     if n_rows < 1 or n_cols < 1 or n_rows * n_cols < 2:
         raise ValueError(f"grid_shape must hold at least 2 cells, got {grid_shape!r}.")
     return n_rows, n_cols
@@ -242,7 +248,9 @@ def simulate_vig48(
     else:
         lo, hi = (float(v) for v in cue_duration)
         if not 0 < lo <= hi:
-            raise ValueError(f"cue_duration must be (min, max) with 0 < min <= max, got {cue_duration}.")
+            raise ValueError(
+                f"cue_duration must be (min, max) with 0 < min <= max, got {cue_duration}."
+            )
     if signal_strength < 0:
         raise ValueError(f"signal_strength must be non-negative, got {signal_strength}.")
 
@@ -255,7 +263,7 @@ def simulate_vig48(
         data, onsets = _day_recording(
             rng, labels, durations, (n_rows, n_cols), float(sfreq), float(signal_strength)
         )
-        X.extend(data[:, o : o + n] for o, n in zip(onsets, durations))
+        X.extend(data[:, o : o + n] for o, n in zip(onsets, durations, strict=True))
         y.append(labels)
         day.append(np.full(len(labels), d))
         if return_continuous:
