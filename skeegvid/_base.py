@@ -61,9 +61,12 @@ class ContextEstimatorMixin:
 
     def _validate_fit_input(self, X):
         X, info = check_trials(X)
+        ch_names = info.ch_names  # only Epochs carry them; X is an array from here on
         sfreq = info.sfreq if info.sfreq is not None else self.sfreq
-        if info.sfreq is not None and self.sfreq is not None and not np.isclose(
-            info.sfreq, self.sfreq
+        if (
+            info.sfreq is not None
+            and self.sfreq is not None
+            and not np.isclose(info.sfreq, self.sfreq)
         ):
             raise ValueError(
                 f"Epochs have sfreq={info.sfreq} Hz but the estimator was given sfreq={self.sfreq}."
@@ -73,7 +76,7 @@ class ContextEstimatorMixin:
         self.n_chans_ = info.n_chans
         self.window_size_ = window_size
         self.sfreq_ = sfreq
-        self.ch_names_ = info.ch_names
+        self.ch_names_ = ch_names
         return X
 
     def _validate_predict_input(self, X):
@@ -91,9 +94,7 @@ class ContextEstimatorMixin:
     def _split_events(self, n_events: int, stratify=None):
         if stratify is not None and np.all(stratify < 0):
             stratify = None
-        return event_train_val_split(
-            n_events, self.val_ratio, self.random_state, stratify=stratify
-        )
+        return event_train_val_split(n_events, self.val_ratio, self.random_state, stratify=stratify)
 
     def _events_per_batch(self, n_samples_per_event: np.ndarray) -> int:
         # batch_size counts contexts; a batch holds whole events (one encoder

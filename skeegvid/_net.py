@@ -8,8 +8,6 @@ dict of loss terms, each of which is logged.
 
 from __future__ import annotations
 
-import numpy as np
-import torch
 from skorch import NeuralNet
 from skorch.callbacks import Callback, EarlyStopping, PassthroughScoring
 
@@ -86,8 +84,3 @@ def make_callbacks(
         )
     return callbacks + list(extra or [])
 
-
-def seed_everything(seed: int) -> None:
-    """Seed numpy and torch (skorch seeding is manual)."""
-    np.random.seed(seed % (2**32))
-    torch.manual_seed(seed)

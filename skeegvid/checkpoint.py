@@ -35,10 +35,10 @@ _FORMAT = 1
 
 def _plain(value):
     """``value`` made of tensors, numbers, strings and containers, or raise TypeError."""
+    if isinstance(value, np.generic):  # before float: np.float64 subclasses float
+        return value.item()
     if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):
         return value
-    if isinstance(value, np.generic):
-        return value.item()
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -105,7 +105,9 @@ class TrainingCheckpoint(Callback):
     that finished (``max_epochs`` reached or early stopping) leaves a
     checkpoint marked finished: fitting again with ``resume=True`` restores
     the finished state and trains no further epoch; delete the folder or pass
-    ``resume=False`` to train anew. A checkpoint from another run (other
+    ``resume=False`` to train anew. A run stopped by Ctrl-C (which skorch
+    ends quietly, like early stopping) is not marked finished and resumes
+    from its last saved epoch. A checkpoint from another run (other
     data or network shapes) raises a ``ValueError``.
     """
 
@@ -229,6 +231,19 @@ class TrainingCheckpoint(Callback):
         if len(net.history) % int(self.every) == 0:
             self._save(net, finished=False)
 
+    def _finished(self, net) -> bool:
+        if len(net.history) >= int(self._max_epochs):
+            return True
+        # Early stopping ends a run too; skorch signals both it and Ctrl-C with a
+        # KeyboardInterrupt, so ask the callbacks whether their patience ran out.
+        for _, cb in net.callbacks_:
+            patience, misses = getattr(cb, "patience", None), getattr(cb, "misses_", None)
+            if patience is not None and misses is not None and misses >= patience:
+                return True
+        return False
+
     def on_train_end(self, net, **kwargs):  # noqa: D102
         net.max_epochs = self._max_epochs
-        self._save(net, finished=True)
+        if self._finished(net):
+            self._save(net, finished=True)
+        # Otherwise (Ctrl-C) the last epoch's checkpoint is the state to resume from.

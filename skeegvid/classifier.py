@@ -310,7 +310,9 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
             n_times=self.window_size_,
             sfreq=self.sfreq_,
             chs_info=None,
-            module_kwargs=(pretrainer.module_kwargs if pretrainer is not None else self.module_kwargs),
+            module_kwargs=(
+                pretrainer.module_kwargs if pretrainer is not None else self.module_kwargs
+            ),
         )
         if pretrainer is not None:
             # The Stage 1 body goes back under the ORIGINAL (fresh) head.
@@ -379,7 +381,9 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         """
         X = self._validate_predict_input(X)
         bank, counts = self._windows(X)
-        out = self._forward_all(self.module_, bank, counts, ["logits"], self._events_per_batch(counts))
+        out = self._forward_all(
+            self.module_, bank, counts, ["logits"], self._events_per_batch(counts)
+        )
         return out["logits"].astype(np.float64)
 
     def predict_proba_windows(self, X) -> np.ndarray:
@@ -388,7 +392,8 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
 
     def predict_windows(self, X) -> np.ndarray:
         """Predicted label of every window."""
-        return self.classes_[self.decision_function_windows(X).argmax(axis=1)]
+        scores = self.decision_function_windows(X)  # raises NotFittedError before classes_
+        return self.classes_[scores.argmax(axis=1)]
 
     def window_trial_index(self, X) -> np.ndarray:
         """Trial index of each window of the ``*_windows`` methods."""
@@ -397,25 +402,16 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         return np.repeat(np.arange(len(counts)), counts)
 
     # -- trial-level decisions -------------------------------------------------------
-    def decision_function(self, X) -> np.ndarray:
-        """Trial scores from the window logits, as set by ``decision``.
-
-        ``"trial"``: the mean over the trial's windows of the log-probabilities;
-        ``"vote"``: the fraction of windows voting for each class;
-        ``"last"``: the log-probabilities of the trial's last window.
-
-        Returns
-        -------
-        ndarray of shape (n_trials, n_classes)
-        """
+    def _trial_scores(self, X) -> np.ndarray:
         X = self._validate_predict_input(X)
         bank, counts = self._windows(X)
-        out = self._forward_all(self.module_, bank, counts, ["logits"], self._events_per_batch(counts))
+        out = self._forward_all(
+            self.module_, bank, counts, ["logits"], self._events_per_batch(counts)
+        )
         logp = log_softmax(out["logits"].astype(np.float64), axis=1)
         index = np.repeat(np.arange(len(counts)), counts)
         if self.decision == "last":
-            last = np.cumsum(counts) - 1
-            return logp[last]
+            return logp[np.cumsum(counts) - 1]
         if self.decision == "vote":
             votes = np.zeros((len(counts), logp.shape[1]))
             np.add.at(votes, (index, logp.argmax(1)), 1.0)
@@ -424,16 +420,35 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         np.add.at(sums, index, logp)
         return sums / counts[:, None]
 
+    def decision_function(self, X) -> np.ndarray:
+        """Trial scores from the window decisions, as set by ``decision``.
+
+        ``"trial"``: the mean over the trial's windows of the log-probabilities;
+        ``"vote"``: the fraction of windows voting for each class;
+        ``"last"``: the log-probabilities of the trial's last window.
+
+        Returns
+        -------
+        ndarray of shape (n_trials, n_classes), or (n_trials,) with two classes
+            As in scikit-learn, a binary problem gives one score per trial,
+            positive for ``classes_[1]`` (the difference of the two scores).
+        """
+        scores = self._trial_scores(X)
+        if scores.shape[1] == 2:
+            return scores[:, 1] - scores[:, 0]
+        return scores
+
     def predict_proba(self, X) -> np.ndarray:
         """Trial class probabilities (normalised trial scores)."""
-        scores = self.decision_function(X)
+        scores = self._trial_scores(X)
         if self.decision == "vote":
             return scores
         return softmax(scores, axis=1)
 
     def predict(self, X) -> np.ndarray:
         """Trial labels."""
-        return self.classes_[np.argmax(self.decision_function(X), axis=1)]
+        scores = self._trial_scores(X)  # raises NotFittedError before classes_
+        return self.classes_[np.argmax(scores, axis=1)]
 
     # -- scores ----------------------------------------------------------------------
     def _encode_true(self, y, n: int) -> np.ndarray:
@@ -450,7 +465,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
 
     def score(self, X, y, sample_weight=None) -> float:
         """Trial accuracy."""
-        pred = self.decision_function(X).argmax(1)
+        pred = self._trial_scores(X).argmax(1)
         true = self._encode_true(y, len(pred))
         return float(np.average(pred == true, weights=sample_weight))
 
@@ -465,7 +480,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
             index = self.window_trial_index(X)
             true = self._encode_true(y, int(index.max()) + 1)[index]
         elif level == "trial":
-            scores = self.decision_function(X)
+            scores = self._trial_scores(X)
             true = self._encode_true(y, len(scores))
         else:
             raise ValueError(f"level must be 'window' or 'trial', got {level!r}.")

@@ -33,6 +33,7 @@ import importlib
 import inspect
 import json
 import os
+import types
 import warnings
 import zipfile
 from pathlib import Path
@@ -97,18 +98,45 @@ def _class_ref(cls: type, where: str) -> dict:
     return {_KIND: "class", "module": module, "qualname": qualname}
 
 
-def _import_class(ref: dict) -> type:
+def _function_ref(func, where: str) -> dict:
+    module, qualname = getattr(func, "__module__", None) or "", func.__qualname__
+    if (module, qualname) != ("builtins", "print") and (
+        not _is_trusted(module) or "<" in qualname
+    ):
+        raise TypeError(
+            f"{where}: function {module}.{qualname} cannot be saved in the safe format, which "
+            f"only stores functions importable from {', '.join(TRUSTED_MODULES)} (and print). "
+            "Use pickle, or pass a built-in one."
+        )
+    return {_KIND: "function", "module": module, "qualname": qualname}
+
+
+def _import_function(ref: dict):
     module, qualname = ref["module"], ref["qualname"]
+    if (module, qualname) == ("builtins", "print"):
+        return print
+    obj = _import_trusted(module, qualname)
+    if not callable(obj) or isinstance(obj, type):
+        raise ValueError(f"{module}.{qualname} is not a function.")
+    return obj
+
+
+def _import_class(ref: dict) -> type:
+    obj = _import_trusted(ref["module"], ref["qualname"])
+    if not isinstance(obj, type):
+        raise ValueError(f"{ref['module']}.{ref['qualname']} is not a class.")
+    return obj
+
+
+def _import_trusted(module: str, qualname: str):
     if not _is_trusted(module):
         raise ValueError(
-            f"The file names class {module}.{qualname}, outside the trusted packages "
+            f"The file names {module}.{qualname}, outside the trusted packages "
             f"{TRUSTED_MODULES}; refusing to import it."
         )
     obj: Any = importlib.import_module(module)
     for part in qualname.split("."):
         obj = getattr(obj, part)
-    if not isinstance(obj, type):
-        raise ValueError(f"{module}.{qualname} is not a class.")
     return obj
 
 
@@ -169,6 +197,8 @@ class _Writer:
             return {_KIND: "tensor", "key": key}
         if isinstance(value, type):
             return _class_ref(value, where)
+        if isinstance(value, (types.FunctionType, types.BuiltinFunctionType)):
+            return _function_ref(value, where)
         if isinstance(value, History):
             return {_KIND: "history", "items": self.encode(list(value), where)}
         if type(value) is list:
@@ -334,6 +364,8 @@ class _Reader:
             return self.weights[data["key"]].clone()
         if kind == "class":
             return _import_class(data)
+        if kind == "function":
+            return _import_function(data)
         if kind == "history":
             from skorch.history import History
 

@@ -210,7 +210,5 @@ def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
         raise ValueError("y contains NaN or infinite labels.")
     n_classes = len(np.unique(y))
     if n_classes < min_classes:
-        raise ValueError(
-            f"y has {n_classes} class(es); a classifier needs at least {min_classes}."
-        )
+        raise ValueError(f"y has {n_classes} class(es); a classifier needs at least {min_classes}.")
     return y

@@ -59,14 +59,16 @@ EXPECTED_ERRORS = [
     ("FBLightConvNet", (3, 128, 128.0)),  # its win_len is 250 samples
 ]
 N_OUTPUTS, LATENT = 3, 8
-# The 22-channel models that take longest on two CPU cores.
-_SLOW = {("EEGInceptionMI", "22x250"), ("EEGConformer", "22x250"), ("CTNet", "22x250")}
+# Every model runs on 3x250 by default; the other shapes only for the headline
+# backbones, the rest is marked slow (the whole grid takes minutes on 2 busy cores).
+_HEADLINE = {"EEGNet", "ShallowFBCSPNet", "Deep4Net", "EEGConformer", "eegvid"}
 
 
 def _cases():
     for shape_id, shape in SHAPES.items():
         for name in MODELS:
-            marks = [pytest.mark.slow] if (name, shape_id) in _SLOW else []
+            slow = shape_id != "3x250" and name not in _HEADLINE
+            marks = [pytest.mark.slow] if slow else []
             yield pytest.param(name, shape, id=f"{name}-{shape_id}", marks=marks)
 
 
@@ -127,7 +129,7 @@ def test_models_that_cannot_take_a_shape_fail_clearly(name, shape):
 def test_model_needing_sfreq_says_so():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with pytest.raises(ValueError, match=r"FBCNet.*sfreq"):
+        with pytest.raises(ValueError, match=r"FBCNet.*pass sfreq="):
             build_backbone("FBCNet", n_chans=3, n_outputs=2, n_times=250)
 
 
@@ -250,8 +252,12 @@ def test_deep4_user_lengths_are_respected():
             n_chans=3,
             n_outputs=2,
             n_times=250,
-            module_kwargs={"filter_time_length": 5, "filter_length_2": 5, "filter_length_3": 5,
-                           "filter_length_4": 5},
+            module_kwargs={
+                "filter_time_length": 5,
+                "filter_length_2": 5,
+                "filter_length_3": 5,
+                "filter_length_4": 5,
+            },
         )
     assert not any("Deep4Net's default lengths" in str(w.message) for w in caught)
     assert model.pool_time_stride == 3 and model.filter_length_2 == 5
@@ -342,7 +348,14 @@ def test_restore_head_keeps_stage1_body_and_original_head():
         torch.testing.assert_close(p, _body_params(adapted)[k])
     body_model = _body_params(model)
     assert any(not torch.equal(p, body_model[k]) for k, p in _body_params(restored).items())
-    for (k, p), q in zip(restored.final_layer.named_parameters(), head.parameters()):
+    pairs = zip(
+        restored.final_layer.named_parameters(),
+        head.parameters(),
+        model.final_layer.parameters(),
+        strict=True,
+    )
+    for (k, p), q, r in pairs:
         torch.testing.assert_close(p, q, msg=k)
+        torch.testing.assert_close(p, r, msg=k)
         assert p is not q  # a copy, not the same tensor
     assert restored(_x(4, 256)).shape == (2, 2)

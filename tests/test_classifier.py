@@ -3,11 +3,11 @@ import pickle
 import numpy as np
 import pytest
 import torch
+from _data import planted_trials
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV, KFold
 from sklearn.pipeline import make_pipeline
 
-from _data import planted_trials
 from skeegvid import EEGVIDClassifier, TLPPretrainer, calibrate, make_preprocessing
 from skeegvid.nn.data import EventCollator, EventDataset
 from skeegvid.nn.losses import coordinate_loss
@@ -112,11 +112,12 @@ def test_grid_classes_and_topk():
 @pytest.mark.parametrize("decision", ["trial", "vote", "last"])
 def test_trial_decisions(decision):
     X, y = planted_trials(n_trials=16, seed=5)
-    clf = EEGVIDClassifier(
-        "EEGNetv4", pretrain=False, decision=decision, max_epochs=1, **FAST
-    ).fit(X, y)
+    clf = EEGVIDClassifier("EEGNetv4", pretrain=False, decision=decision, max_epochs=1, **FAST).fit(
+        X, y
+    )
     scores = clf.decision_function(X)
-    assert scores.shape == (16, 2)
+    assert scores.shape == (16,)  # binary: one score per trial, as in scikit-learn
+    np.testing.assert_array_equal(clf.predict(X), clf.classes_[(scores > 0).astype(int)])
     np.testing.assert_allclose(clf.predict_proba(X).sum(1), 1.0)
 
 

@@ -23,16 +23,16 @@ SMALL = dict(latent_dim=16, emb_dim=16, n_heads=2, n_layers=1)
 def test_shapes(n_chans, n_times, sfreq):
     torch.manual_seed(0)
     model = EEGVIDEncoder(n_outputs=3, n_chans=n_chans, n_times=n_times, sfreq=sfreq)
-    x = torch.randn(5, n_chans, n_times)
+    x = torch.randn(3, n_chans, n_times)
     logits = model(x)
-    assert logits.shape == (5, 3)
+    assert logits.shape == (3, 3)
     s = model.features(x)
-    assert s.shape == (5, model.latent_dim) == (5, 128)
+    assert s.shape == (3, model.latent_dim) == (3, 128)
     assert torch.isfinite(s).all()
     # forward is exactly final_layer on the latent state
     model.eval()
     torch.testing.assert_close(model(x), model.final_layer(model.features(x)))
-    assert model.temporal_tokens(x).shape == (5, n_times // model.pool, model.emb_dim)
+    assert model.temporal_tokens(x).shape == (3, n_times // model.pool, model.emb_dim)
     assert EEGVIDEncoder.provides_latent is True
 
 
@@ -95,8 +95,9 @@ def test_log_power_without_sfreq_uses_equal_rfft_bins(rng):
     edges = np.linspace(1, 33, 5)
     ref = np.stack(
         [
-            power[..., (idx >= edges[b]) & ((idx <= edges[b + 1]) if b == 3 else (idx < edges[b + 1]))]
-            .mean(-1)
+            power[
+                ..., (idx >= edges[b]) & ((idx <= edges[b + 1]) if b == 3 else (idx < edges[b + 1]))
+            ].mean(-1)
             for b in range(4)
         ],
         axis=-1,

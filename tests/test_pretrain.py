@@ -3,6 +3,7 @@ import pickle
 import numpy as np
 import pytest
 import torch
+from _data import planted_trials
 from sklearn.base import clone
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, KFold
@@ -10,7 +11,6 @@ from sklearn.pipeline import Pipeline
 from skorch.callbacks import Callback
 from torch import nn
 
-from _data import planted_trials
 from skeegvid import EEGNetv4, TLPPretrainer
 from skeegvid.nn.data import EventCollator, EventDataset
 from skeegvid.nn.intent import IntentTransformer
@@ -62,7 +62,9 @@ def test_contexts_only_see_their_event():
     assert np.all(hist_events == events[:, None])
     assert np.all(target_events == events)
     # the target is the next window of the same event
-    np.testing.assert_allclose(out["s_target"][:, 0].numpy() - out["s_current"][:, 0].detach().numpy(), 1.0)
+    np.testing.assert_allclose(
+        out["s_target"][:, 0].numpy() - out["s_current"][:, 0].detach().numpy(), 1.0
+    )
     assert y.tolist() == [0, 0, 1, 1, 1, 1, 0]
 
 
@@ -106,9 +108,7 @@ class RecordEMA(Callback):
 def test_ema_step_after_every_optimizer_step():
     X, y = planted_trials(n_trials=20, seed=1)
     recorder = RecordEMA()
-    TLPPretrainer(
-        "EEGNetv4", max_epochs=1, callbacks=[recorder], random_state=0, **FAST
-    ).fit(X, y)
+    TLPPretrainer("EEGNetv4", max_epochs=1, callbacks=[recorder], random_state=0, **FAST).fit(X, y)
     assert len(recorder.records) >= 1
     for before, online, after in recorder.records:
         for b, o, a in zip(before, online, after):
@@ -129,7 +129,10 @@ def test_linear_probe_pipeline_beats_chance():
     X, y = planted_trials(n_trials=96, seed=3, strength=1.5)
     pipe = Pipeline(
         [
-            ("tlppretrainer", TLPPretrainer(EEGNetv4, max_epochs=10, random_state=0, lr=3e-3, **FAST)),
+            (
+                "tlppretrainer",
+                TLPPretrainer(EEGNetv4, max_epochs=10, random_state=0, lr=3e-3, **FAST),
+            ),
             ("clf", LogisticRegression(max_iter=500)),
         ]
     )
@@ -189,9 +192,19 @@ def test_clone_and_params():
 def test_defaults_hold():
     pre = TLPPretrainer()
     expected = dict(
-        module="eegvid", n_history=4, predictor="rope", lambda_latent=1.0, lambda_cos=0.1,
-        lambda_cls=0.1, ema_decay=0.995, lr=3e-4, weight_decay=1e-4, batch_size=64,
-        patience=100, val_ratio=0.2, device="cpu",
+        module="eegvid",
+        n_history=4,
+        predictor="rope",
+        lambda_latent=1.0,
+        lambda_cos=0.1,
+        lambda_cls=0.1,
+        ema_decay=0.995,
+        lr=3e-4,
+        weight_decay=1e-4,
+        batch_size=64,
+        patience=100,
+        val_ratio=0.2,
+        device="cpu",
     )
     for key, value in expected.items():
         assert getattr(pre, key) == value, key

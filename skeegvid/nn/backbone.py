@@ -224,16 +224,20 @@ def _deepcopy(module: nn.Module) -> nn.Module:
 
 
 def _shape_error(name: str, cls: type | None, shape: str, err: Exception) -> ValueError:
-    params = _length_params(cls) if cls is not None else []
-    advice = (
-        f"pass smaller temporal sizes in module_kwargs (its candidates: {', '.join(params)})"
-        if params
-        else "change the model's parameters in module_kwargs"
-    )
+    text = str(err).rstrip(". ")
+    if "sfreq" in text:
+        advice = "This model needs the sampling rate: pass sfreq=."
+    elif "chs_info" in text:
+        advice = "This model needs channel information: pass chs_info= (MNE info['chs'])."
+    else:
+        params = _length_params(cls) if cls is not None else []
+        where = f" (its candidates: {', '.join(params)})" if params else ""
+        advice = (
+            "Use longer windows, or pass smaller temporal sizes (kernels, pooling, windows) "
+            f"in module_kwargs{where}."
+        )
     return ValueError(
-        f"Backbone {name} does not run on input {shape}: {type(err).__name__}: {err}. "
-        f"Use longer windows, or {advice}; models that need the sampling rate or channel "
-        "positions need sfreq= or chs_info=."
+        f"Backbone {name} does not run on input {shape}: {type(err).__name__}: {text}. {advice}"
     )
 
 

@@ -104,7 +104,9 @@ def statistical_descriptors(
         ``(batch, n_chans, n_bins)``.
     """
     if x.ndim != 3:
-        raise ValueError(f"Expected windows of shape (batch, n_chans, n_times), got {tuple(x.shape)}.")
+        raise ValueError(
+            f"Expected windows of shape (batch, n_chans, n_times), got {tuple(x.shape)}."
+        )
     n_chans, n_times = x.shape[1], x.shape[2]
     if n_times < 2:
         raise ValueError(f"Windows need at least 2 samples, got n_times={n_times}.")
@@ -233,8 +235,8 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
     Temporal branch: parallel ``Conv1d`` over time with kernels 3, 7, 11 and 15
     (``emb_dim // 2`` filters each, 'same' padding), concatenated, BatchNorm,
     GELU, a 1x1 "FrontProj" convolution to ``emb_dim``, BatchNorm, GELU, channel
-    squeeze-and-excitation, two dilated residual blocks (dilation 1, then 2),
-    average pooling by ``pool``, a learnable positional embedding (sized for
+    squeeze-and-excitation, average pooling by ``pool``, two dilated residual
+    blocks (dilation 1, then 2), a learnable positional embedding (sized for
     ``n_times // pool`` tokens, linearly interpolated if a window of another
     length comes in), a pre-norm Transformer encoder, LayerNorm and attention
     pooling -> ``z_temp``.
@@ -363,9 +365,12 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
         weighs.
         """
         h = torch.cat([conv(x) for conv in self.temporal_convs], dim=1)
-        h = self.res_blocks(self.front(h))
+        h = self.front(h)
         if self.pool > 1:
+            # Pool before the residual blocks: they then run on n_times // pool
+            # steps, the dominant CPU cost otherwise (ours; SPEC §4 is silent).
             h = F.avg_pool1d(h, self.pool)
+        h = self.res_blocks(h)
         h = h.transpose(1, 2)  # (batch, n_tokens, emb_dim)
         pos = self.pos_embedding
         if pos.shape[1] != h.shape[1]:
@@ -403,4 +408,3 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Class logits ``final_layer(S_t)``, ``(batch, n_outputs)``."""
         return self.final_layer(self.features(x))
-

@@ -27,7 +27,9 @@ class Stage1Criterion(nn.Module):
         Weight of the weak label guidance; 0 is latent-only prediction.
     """
 
-    def __init__(self, lambda_latent: float = 1.0, lambda_cos: float = 0.1, lambda_cls: float = 0.1):
+    def __init__(
+        self, lambda_latent: float = 1.0, lambda_cos: float = 0.1, lambda_cls: float = 0.1
+    ):
         super().__init__()
         self.lambda_latent = lambda_latent
         self.lambda_cos = lambda_cos

@@ -1,0 +1,256 @@
+"""The main job: EEG-VID with and without Stage 1 on the simulated VIG-48 task.
+
+Everything runs offline on built-in simulated data: recording days
+``0 .. n_days - 2`` train the decoders, the last day tests them (a cross-day
+split, harder than within-day). The demo prints window-level Top-1/Top-5
+and trial accuracy next to chance, then the candidate-constrained 4-object
+selection accuracy (SPEC §8) on simulated tabletop scenes, and writes a
+JSON of the numbers and two figures.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DemoConfig", "run_demo"]
+
+
+@dataclass
+class DemoConfig:
+    """Size and training budget of the demo (defaults fit ~5 min on 2 CPU cores)."""
+
+    n_days: int = 3
+    n_trials_per_day: int = 96
+    signal_strength: float = 1.5
+    max_epochs: int = 15
+    patience: int = 5
+    latent_dim: int = 64
+    encoder: dict = field(default_factory=lambda: dict(emb_dim=32, n_layers=1, pool=8))
+    n_objects: int = 4
+    lr_stage1: float = 1e-3
+    lr_stage2: float = 1e-3
+    seed: int = 0
+    device: str = "cpu"
+    out: str = "skeegvid-demo"
+    verbose: int = 1
+
+
+def _log(message: str, verbose: int) -> None:
+    if verbose:
+        print(message, flush=True)
+
+
+def _split_days(sim):
+    day = np.asarray(sim.day)
+    test_day = day.max()
+    train = np.flatnonzero(day != test_day)
+    test = np.flatnonzero(day == test_day)
+    take = (
+        (lambda X, idx: [X[i] for i in idx]) if isinstance(sim.X, list) else (lambda X, idx: X[idx])
+    )
+    return (take(sim.X, train), sim.y[train]), (take(sim.X, test), sim.y[test]), int(test_day)
+
+
+def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, pretrain: bool):
+    from sklearn.pipeline import Pipeline
+
+    from .classifier import EEGVIDClassifier
+    from .preprocessing import make_preprocessing
+    from .pretrain import TLPPretrainer
+
+    common = dict(
+        sfreq=sfreq,
+        latent_dim=cfg.latent_dim,
+        max_epochs=cfg.max_epochs,
+        patience=cfg.patience,
+        device=cfg.device,
+        random_state=cfg.seed,
+        verbose=max(cfg.verbose - 1, 0),
+        module_kwargs=cfg.encoder,
+    )
+    stage1 = TLPPretrainer("eegvid", lr=cfg.lr_stage1, **common) if pretrain else False
+    clf = EEGVIDClassifier(
+        "eegvid", pretrain=stage1, grid_shape=grid_shape, lr=cfg.lr_stage2, **common
+    )
+    return Pipeline([("preprocessing", make_preprocessing(sfreq)), ("eegvid", clf)])
+
+
+def _selection(cfg: DemoConfig, decoder, X_test, y_test, grid_shape):
+    """Candidate-constrained selection on simulated scenes, one per test trial."""
+    from .datasets.scenes import simulate_scene
+    from .segmenters import ClassicalSegmenter
+    from .selection import CandidateSelector, masks_to_cells
+
+    rng = np.random.default_rng(cfg.seed + 1)
+    n_cells = grid_shape[0] * grid_shape[1]
+    segmenter = ClassicalSegmenter()
+    candidates, truth, scenes = [], [], []
+    for target in y_test:
+        others = rng.choice(
+            np.setdiff1d(np.arange(n_cells), [target]), cfg.n_objects - 1, replace=False
+        )
+        cells = np.concatenate([[target], others])
+        rng.shuffle(cells)
+        scene = simulate_scene(
+            n_objects=cfg.n_objects, grid_shape=grid_shape, cells=cells, random_state=rng
+        )
+        found = masks_to_cells(segmenter.segment(scene.image), grid_shape)
+        candidates.append(found)
+        truth.append(int(np.flatnonzero(found == target)[0]) if target in found else -1)
+        scenes.append(scene)
+    truth = np.asarray(truth)
+    selector = CandidateSelector(decoder=decoder, grid_shape=grid_shape).fit(X_test)
+    ok = truth >= 0
+    kept_X = [X_test[i] for i in np.flatnonzero(ok)] if isinstance(X_test, list) else X_test[ok]
+    kept_c = [candidates[i] for i in np.flatnonzero(ok)]
+    result = {
+        "n_scenes": int(len(truth)),
+        "segmentation_recall": float(ok.mean()),
+        "trial_selection_accuracy": float(selector.score(kept_X, truth[ok], kept_c)),
+        "window_selection_accuracy": float(selector.score_windows(kept_X, truth[ok], kept_c)),
+        "chance": float(selector.chance_level(kept_c)),
+    }
+    return result, scenes, candidates
+
+
+def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot_selection import plot_selection
+    from .plotting import plot_grid_posterior, plot_history
+
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    stage1 = fitted["EEG-VID"][-1].pretrainer_.history_
+    plot_history({"Stage 1": stage1}, ax=axes[0])
+    axes[0].set_title("EEG-VID Stage 1 (latent prediction)")
+    plot_history(
+        {name: pipe[-1].history_ for name, pipe in fitted.items()},
+        keys=("train_ce", "valid_ce"),
+        ax=axes[1],
+    )
+    axes[1].set_title("Stage 2 cross-entropy")
+    pipe = fitted["EEG-VID"]
+    first = X_test[:1] if not isinstance(X_test, list) else X_test[:1]
+    posterior = pipe.predict_proba(first)[0]
+    plot_grid_posterior(
+        posterior, grid_shape, true=int(y_test[0]), ax=axes[2], title="Posterior, test trial 0"
+    )
+    fig.tight_layout()
+    fig.savefig(out / "demo.png", dpi=110)
+    plt.close(fig)
+    chosen = int(np.argmax([posterior[c] for c in cands]))
+    fig = plot_selection(scene.image, posterior, cands, chosen, grid_shape, true=int(y_test[0]))
+    fig.savefig(out / "selection.png", dpi=110)
+
+
+def run_demo(cfg: DemoConfig | None = None) -> dict:
+    """Run the demo and return (and write) its numbers.
+
+    Parameters
+    ----------
+    cfg : DemoConfig, optional
+
+    Returns
+    -------
+    dict
+        The numbers written to ``<out>/results.json``.
+    """
+    from .datasets import simulate_vig48
+
+    cfg = cfg or DemoConfig()
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    sim = simulate_vig48(
+        n_days=cfg.n_days,
+        n_trials_per_day=cfg.n_trials_per_day,
+        signal_strength=cfg.signal_strength,
+        random_state=cfg.seed,
+    )
+    grid_shape = tuple(sim.grid_shape)
+    n_cells = grid_shape[0] * grid_shape[1]
+    (X_tr, y_tr), (X_te, y_te), test_day = _split_days(sim)
+    _log(
+        f"Simulated VIG-48: {len(sim.y)} cues of 3-6 s, {len(sim.ch_names)} channels "
+        f"{list(sim.ch_names)} at {sim.sfreq:g} Hz, {cfg.n_days} days; "
+        f"train on days 0-{test_day - 1} ({len(y_tr)} cues), "
+        f"test on day {test_day} ({len(y_te)} cues).",
+        cfg.verbose,
+    )
+    results: dict = {"config": asdict(cfg), "models": {}}
+    fitted = {}
+    for name, pretrain in [("EEG-VID w/o Stage 1", False), ("EEG-VID", True)]:
+        t0 = time.perf_counter()
+        _log(
+            f"[{name}] training ({'Stage 1 + Stage 2' if pretrain else 'Stage 2 only'}) ...",
+            cfg.verbose,
+        )
+        pipe = _make_pipeline(cfg, sim.sfreq, grid_shape, pretrain).fit(X_tr, y_tr)
+        clf = pipe[-1]
+        X_te_t = pipe[:-1].transform(X_te)
+        metrics = {
+            "top1_window": clf.top_k_score(X_te_t, y_te, k=1, level="window"),
+            "top5_window": clf.top_k_score(X_te_t, y_te, k=5, level="window"),
+            "top1_trial": clf.top_k_score(X_te_t, y_te, k=1, level="trial"),
+            "top5_trial": clf.top_k_score(X_te_t, y_te, k=5, level="trial"),
+            "fit_seconds": time.perf_counter() - t0,
+            "stage1_epochs": len(clf.pretrainer_.history_) if clf.pretrainer_ is not None else 0,
+            "stage2_epochs": len(clf.history_),
+        }
+        _log(f"[{name}] done in {metrics['fit_seconds']:.0f} s", cfg.verbose)
+        results["models"][name] = metrics
+        fitted[name] = pipe
+    results["chance"] = {"top1": 1 / n_cells, "top5": 5 / n_cells}
+
+    decoder = fitted["EEG-VID"]
+    X_te_t = decoder[:-1].transform(X_te)
+    selection, scenes, cands = _selection(cfg, decoder[-1], X_te_t, y_te, grid_shape)
+    results["selection"] = selection
+    _figures(out, fitted, X_te, y_te, grid_shape, scenes[0], cands[0])
+    results["seconds"] = time.perf_counter() - t_start
+    (out / "results.json").write_text(json.dumps(results, indent=2, default=float))
+    if cfg.verbose:
+        print(format_table(results))
+        print(
+            f"Wrote {out / 'results.json'}, {out / 'demo.png'} and {out / 'selection.png'} "
+            f"in {results['seconds']:.0f} s."
+        )
+    return results
+
+
+def format_table(results: dict) -> str:
+    """The demo's results as a Markdown table."""
+    chance = results["chance"]
+    lines = [
+        "",
+        "| model (cross-day test) | Top-1 window | Top-5 window | Top-1 trial | Top-5 trial |",
+        "|---|---|---|---|---|",
+    ]
+    for name, m in results["models"].items():
+        lines.append(
+            f"| {name} | {100 * m['top1_window']:.2f} % | {100 * m['top5_window']:.2f} % | "
+            f"{100 * m['top1_trial']:.2f} % | {100 * m['top5_trial']:.2f} % |"
+        )
+    lines.append(
+        f"| chance | {100 * chance['top1']:.2f} % | {100 * chance['top5']:.2f} % | "
+        f"{100 * chance['top1']:.2f} % | {100 * chance['top5']:.2f} % |"
+    )
+    sel = results.get("selection")
+    if sel:
+        lines += [
+            "",
+            f"Candidate-constrained selection ({sel['n_scenes']} scenes, "
+            f"segmenter found the target in {100 * sel['segmentation_recall']:.0f} %): "
+            f"window {100 * sel['window_selection_accuracy']:.2f} %, "
+            f"trial {100 * sel['trial_selection_accuracy']:.2f} %, "
+            f"chance {100 * sel['chance']:.2f} %.",
+        ]
+    return "\n".join(lines)

@@ -1,0 +1,245 @@
+"""Pickle and the pickle-free format: round trips give identical predictions."""
+
+import json
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from sklearn.linear_model import LogisticRegression
+from sklearn.pipeline import make_pipeline
+from skorch.callbacks import Callback, EarlyStopping
+
+from _data import planted_trials
+from skeegvid import (
+    CandidateSelector,
+    EEGVIDClassifier,
+    TLPPretrainer,
+    calibrate,
+    make_preprocessing,
+)
+from skeegvid.persistence import MANIFEST, VersionMismatchWarning, load, save
+
+FAST = dict(window_size=64, latent_dim=16, batch_size=32, verbose=0, max_epochs=1, random_state=0)
+BACKBONES = {
+    "EEGNetv4": {},
+    "ShallowFBCSPNet": dict(pool_time_length=16, pool_time_stride=8),
+    "eegvid": dict(emb_dim=16, n_layers=1, n_heads=2, pool=8),
+}
+
+
+@pytest.fixture(scope="module")
+def data():
+    return planted_trials(n_trials=12, n_windows=3, seed=0)
+
+
+@pytest.fixture(scope="module", params=list(BACKBONES))
+def fitted(request, data):
+    """A two-stage classifier (so also a fitted pretrainer) for each backbone."""
+    X, y = data
+    labels = np.array(["left", "right"])[y]
+    clf = EEGVIDClassifier(request.param, module_kwargs=BACKBONES[request.param] or None, **FAST)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return clf.fit(X, labels)
+
+
+def _same_fit(a, b, X):
+    np.testing.assert_array_equal(a.predict_proba(X), b.predict_proba(X))
+    np.testing.assert_array_equal(a.predict_proba_windows(X), b.predict_proba_windows(X))
+    np.testing.assert_array_equal(a.predict(X), b.predict(X))
+    np.testing.assert_array_equal(a.pretrainer_.transform(X), b.pretrainer_.transform(X))
+    for name in ["classes_", "train_events_", "val_events_"]:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert getattr(a, name).dtype == getattr(b, name).dtype
+    for name in ["n_chans_", "window_size_", "sfreq_", "ch_names_", "stages_", "tlp_decoder_"]:
+        assert getattr(a, name) == getattr(b, name)
+    assert a.history_.to_list() == b.history_.to_list()
+    assert a.pretrainer_.history_.to_list() == b.pretrainer_.history_.to_list()
+    for (ka, va), (kb, vb) in zip(a.module_.state_dict().items(), b.module_.state_dict().items()):
+        assert ka == kb
+        torch.testing.assert_close(va, vb, rtol=0, atol=0)
+
+
+def test_pickle_round_trip(fitted, data):
+    X, _ = data
+    restored = pickle.loads(pickle.dumps(fitted))
+    _same_fit(fitted, restored, X)
+    pre = pickle.loads(pickle.dumps(fitted.pretrainer_))
+    np.testing.assert_array_equal(pre.transform_windows(X), fitted.pretrainer_.transform_windows(X))
+
+
+@pytest.mark.parametrize("suffix", ["", ".zip"])
+def test_safe_round_trip(fitted, data, tmp_path, suffix):
+    X, _ = data
+    path = tmp_path / f"model{suffix}"
+    fitted.save(path)
+    restored = EEGVIDClassifier.load(path)
+    _same_fit(fitted, restored, X)
+    assert restored.get_params()["module"] == fitted.get_params()["module"]
+    if not suffix:
+        assert sorted(p.name for p in path.iterdir()) == [
+            "arrays.safetensors",
+            MANIFEST,
+            "weights.safetensors",
+        ]
+        tree = json.loads((path / MANIFEST).read_text())["object"]
+        assert tree["state"]["classes_"]["data"] == ["left", "right"]
+        assert tree["state"]["classes_"]["dtype"].startswith("<U")
+    # the pretrainer alone, and the class-checking loader
+    fitted.pretrainer_.save(tmp_path / "pre")
+    pre = TLPPretrainer.load(tmp_path / "pre")
+    np.testing.assert_array_equal(pre.transform(X), fitted.pretrainer_.transform(X))
+    with pytest.raises(TypeError, match="not a TLPPretrainer"):
+        TLPPretrainer.load(path)
+
+
+def test_calibrated_decoder_keeps_shared_pretrainer(data, tmp_path):
+    X, y = data
+    base = EEGVIDClassifier("EEGNetv4", **FAST).fit(X, y)
+    new = calibrate(base, X[:6], y[:6])
+    save(new, tmp_path / "cal")
+    loaded = load(tmp_path / "cal")
+    # FrozenEstimator(pretrainer) in the params and pretrainer_ are one object again
+    assert loaded.pretrain.estimator is loaded.pretrainer_
+    np.testing.assert_array_equal(loaded.predict_proba(X), new.predict_proba(X))
+
+
+def test_pipeline_and_selector_round_trip(data, tmp_path):
+    X, y = data
+    pipe = make_pipeline(
+        make_preprocessing(64.0, h_freq=20.0),
+        TLPPretrainer("EEGNetv4", **FAST),
+        LogisticRegression(max_iter=200),
+    ).fit(X, y)
+    for restored in [pickle.loads(pickle.dumps(pipe)), load(save(pipe, tmp_path / "pipe"))]:
+        np.testing.assert_array_equal(restored.predict_proba(X), pipe.predict_proba(X))
+        np.testing.assert_array_equal(restored[0][-1].mean_, pipe[0][-1].mean_)
+
+    X4, y4 = planted_trials(n_trials=12, n_windows=2, n_classes=4, seed=1)
+    dec = EEGVIDClassifier("EEGNetv4", pretrain=False, grid_shape=(2, 2), **FAST).fit(X4, y4)
+    sel = CandidateSelector(dec, grid_shape=(2, 2)).fit(X4, y4)
+    cands = [[0, 3], [1, 2, 3]] * 6
+    for restored in [pickle.loads(pickle.dumps(sel)), load(save(sel, tmp_path / "sel.zip"))]:
+        np.testing.assert_array_equal(restored.predict(X4, cands), sel.predict(X4, cands))
+        np.testing.assert_array_equal(
+            restored.predict_windows(X4, cands), sel.predict_windows(X4, cands)
+        )
+        assert restored.decoder_ is restored.decoder  # one object, as before
+
+
+def test_unfitted_estimator_and_trusted_callbacks(tmp_path):
+    est = TLPPretrainer("EEGNetv4", lambda_cls=0.3, callbacks=[EarlyStopping(patience=3)])
+    restored = load(save(est, tmp_path / "unfitted"))
+    params = restored.get_params()
+    assert params["lambda_cls"] == 0.3 and params["module"] == "EEGNetv4"
+    assert isinstance(params["callbacks"][0], EarlyStopping)
+    assert params["callbacks"][0].patience == 3
+    assert not hasattr(restored, "module_")
+
+
+class _UserCallback(Callback):
+    pass
+
+
+def test_module_instance_and_custom_callbacks_are_refused(tmp_path):
+    from braindecode.models import EEGNet
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        instance = EEGNet(n_chans=3, n_outputs=2, n_times=64)
+    with pytest.raises(TypeError, match="pass the module as a class or a name"):
+        save(EEGVIDClassifier(instance), tmp_path / "a")
+    with pytest.raises(TypeError, match=r"callbacks\[0\].*_UserCallback"):
+        save(TLPPretrainer(callbacks=[_UserCallback()]), tmp_path / "b")
+    assert not (tmp_path / "a").exists()
+
+
+@pytest.fixture(scope="module")
+def small_save(data, tmp_path_factory):
+    X, y = data
+    clf = EEGVIDClassifier("EEGNetv4", pretrain=False, **FAST).fit(X, y)
+    path = save(clf, tmp_path_factory.mktemp("saves") / "clf")
+    return clf, path
+
+
+def _rewrite_manifest(src, dst, edit):
+    import shutil
+
+    shutil.copytree(src, dst)
+    manifest = json.loads((dst / MANIFEST).read_text())
+    edit(manifest)
+    (dst / MANIFEST).write_text(json.dumps(manifest))
+    return dst
+
+
+def test_version_is_recorded_and_checked(small_save, data, tmp_path):
+    from skeegvid import __version__
+
+    clf, path = small_save
+    X, _ = data
+    assert json.loads((path / MANIFEST).read_text())["skeegvid_version"] == __version__
+    major, minor, *_ = __version__.split(".")
+
+    def set_version(v):
+        return lambda m: m.__setitem__("skeegvid_version", v)
+
+    other = _rewrite_manifest(path, tmp_path / "minor", set_version(f"{major}.{int(minor) + 1}.0"))
+    with pytest.raises(ValueError, match=r"written by skeegvid .*check_version=False"):
+        load(other)
+    with pytest.warns(VersionMismatchWarning, match="minor versions"):
+        restored = load(other, check_version=False)
+    np.testing.assert_array_equal(restored.predict_proba(X), clf.predict_proba(X))
+    patch = _rewrite_manifest(path, tmp_path / "patch", set_version(f"{major}.{minor}.99"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", VersionMismatchWarning)
+        load(patch)  # a patch release reads it silently
+    newer = _rewrite_manifest(path, tmp_path / "newer", lambda m: m.__setitem__("format_version", 99))
+    with pytest.raises(ValueError, match="newer"):
+        load(newer)
+
+
+def test_bad_files_give_clear_errors(small_save, tmp_path):
+    _, path = small_save
+    with pytest.raises(FileNotFoundError, match="No skeegvid save"):
+        load(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="not a skeegvid save folder"):
+        load(tmp_path / "empty")
+    (tmp_path / "junk.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="neither"):
+        load(tmp_path / "junk.zip")
+
+    def untrusted(m):
+        m["object"]["class"]["module"] = "os"
+
+    with pytest.raises(ValueError, match="trusted"):
+        load(_rewrite_manifest(path, tmp_path / "evil", untrusted))
+    corrupt = _rewrite_manifest(path, tmp_path / "corrupt", lambda m: None)
+    (corrupt / "weights.safetensors").write_bytes(b"\x00" * 10)
+    with pytest.raises(ValueError, match="corrupt"):
+        load(corrupt)
+
+    def wrong_arch(m):  # the weights no longer fit the network rebuilt from the params
+        m["object"]["params"]["module"] = "ShallowFBCSPNet"
+        m["object"]["params"]["module_kwargs"] = {
+            "__kind__": "dict",
+            "keys": ["pool_time_length", "pool_time_stride"],
+            "values": [16, 8],
+        }
+
+    with pytest.raises(ValueError, match="do not fit"):
+        load(_rewrite_manifest(path, tmp_path / "arch", wrong_arch))
+    with pytest.raises(FileExistsError, match="overwrite=True"):
+        save(small_save[0], path)
+
+
+def test_load_leaves_global_rng_and_sets_device(small_save):
+    clf, path = small_save
+    before = torch.get_rng_state()
+    restored = load(path, device="cpu")
+    assert torch.equal(before, torch.get_rng_state())
+    assert restored.device == "cpu"
+    assert next(restored.module_.parameters()).device.type == "cpu"
+    assert restored.module_.training == clf.module_.training
