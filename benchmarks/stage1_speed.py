@@ -6,8 +6,10 @@ EMA target encoder, intent branch, predictor) and one epoch of braindecode's
 ``EEGClassifier`` on the SAME windows with the SAME backbone (built by
 :func:`skeegvid.nn.backbone.build_backbone`, so Deep4Net's shortened lengths
 are identical), both with AdamW, batch 64 windows/contexts, no validation
-split. The epoch time is skorch's ``dur`` (median over the epochs after the
-first, which carries warm-up costs).
+split. The epoch time is skorch's ``dur``: the fastest epoch after the first
+(which carries warm-up costs), over ``--repeats`` alternating measurements of
+the two trainers; torch runs ``--threads`` threads (default 1: on a shared
+CPU, OpenMP threads that wait for busy cores make epoch times swing tenfold).
 
 Usage::
 
@@ -42,8 +44,10 @@ HERE = Path(__file__).resolve().parent
 
 
 def _epoch_time(history) -> float:
+    # The fastest epoch after the first (warm-up): on a shared machine, slower
+    # epochs measure the neighbours, not the code.
     durs = [h["dur"] for h in history]
-    return float(np.median(durs[1:] if len(durs) > 1 else durs))
+    return float(np.min(durs[1:] if len(durs) > 1 else durs))
 
 
 def time_stage1(name, X, y, epochs, device, window_size) -> tuple[float, int]:
@@ -108,11 +112,13 @@ def main(argv=None) -> int:
     parser.add_argument("--epochs", type=int, default=3)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--backbones", default=",".join(BACKBONES))
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave as is)")
     parser.add_argument("--smoke", action="store_true", help="tiny setting (seconds)")
     parser.add_argument("--out", default=str(HERE / "results"))
     args = parser.parse_args(argv)
     if args.smoke:
-        args.n_trials, args.epochs = 40, 2
+        args.n_trials, args.epochs, args.repeats = 40, 2, 1
     warnings.filterwarnings("ignore")
 
     rng = np.random.default_rng(0)
@@ -122,12 +128,17 @@ def main(argv=None) -> int:
 
     import torch
 
+    if args.threads:
+        torch.set_num_threads(args.threads)
     rows = []
     for label in args.backbones.split(","):
         name = BACKBONES[label]
         t0 = time.perf_counter()
-        s1, _ = time_stage1(name, X, y, args.epochs, args.device, args.window_size)
-        sup = time_supervised(name, X, y, args.epochs, args.device, args.window_size)
+        s1s, sups = [], []
+        for _ in range(max(1, args.repeats)):
+            s1s.append(time_stage1(name, X, y, args.epochs, args.device, args.window_size)[0])
+            sups.append(time_supervised(name, X, y, args.epochs, args.device, args.window_size))
+        s1, sup = min(s1s), min(sups)
         rows.append(
             {"backbone": label, "stage1_epoch_s": s1, "supervised_epoch_s": sup, "ratio": s1 / sup}
         )

@@ -155,7 +155,7 @@ class TrainingCheckpoint(Callback):
             if torch.cuda.is_available() and torch.cuda.is_initialized()
             else []
         )
-        np_state = np.random.get_state()
+        np_state = np.random.get_state()  # noqa: NPY002 - the global state is what we save
         state = {
             "format": _FORMAT,
             "fingerprint": self._fingerprint_,
@@ -196,7 +196,7 @@ class TrainingCheckpoint(Callback):
         if rng["cuda"] and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(rng["cuda"])
         kind, keys, *rest = rng["numpy"]
-        np.random.set_state((kind, keys.numpy().astype(np.uint32), *rest))
+        np.random.set_state((kind, keys.numpy().astype(np.uint32), *rest))  # noqa: NPY002
         version, internal, gauss = rng["python"]
         random.setstate((version, tuple(internal), gauss))
 
@@ -232,7 +232,9 @@ class TrainingCheckpoint(Callback):
             self._save(net, finished=False)
 
     def _finished(self, net) -> bool:
-        if len(net.history) >= int(self._max_epochs):
+        # An epoch interrupted by Ctrl-C leaves a history row without its duration.
+        done = sum("dur" in row for row in net.history)
+        if done >= int(self._max_epochs):
             return True
         # Early stopping ends a run too; skorch signals both it and Ctrl-C with a
         # KeyboardInterrupt, so ask the callbacks whether their patience ran out.

@@ -97,7 +97,10 @@ def _selection(cfg: DemoConfig, decoder, X_test, y_test, grid_shape):
         cells = np.concatenate([[target], others])
         rng.shuffle(cells)
         scene = simulate_scene(
-            n_objects=cfg.n_objects, grid_shape=grid_shape, cells=cells, random_state=rng
+            n_objects=cfg.n_objects,
+            grid_shape=grid_shape,
+            cells=cells,
+            random_state=int(rng.integers(2**31)),
         )
         found = masks_to_cells(segmenter.segment(scene.image), grid_shape)
         candidates.append(found)
@@ -147,7 +150,10 @@ def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
     fig.savefig(out / "demo.png", dpi=110)
     plt.close(fig)
     chosen = int(np.argmax([posterior[c] for c in cands]))
-    fig = plot_selection(scene.image, posterior, cands, chosen, grid_shape, true=int(y_test[0]))
+    true = np.flatnonzero(np.asarray(cands) == int(y_test[0]))
+    fig = plot_selection(
+        scene.image, posterior, cands, chosen, grid_shape, true=int(true[0]) if len(true) else None
+    )
     fig.savefig(out / "selection.png", dpi=110)
 
 

@@ -100,9 +100,7 @@ def _class_ref(cls: type, where: str) -> dict:
 
 def _function_ref(func, where: str) -> dict:
     module, qualname = getattr(func, "__module__", None) or "", func.__qualname__
-    if (module, qualname) != ("builtins", "print") and (
-        not _is_trusted(module) or "<" in qualname
-    ):
+    if (module, qualname) != ("builtins", "print") and (not _is_trusted(module) or "<" in qualname):
         raise TypeError(
             f"{where}: function {module}.{qualname} cannot be saved in the safe format, which "
             f"only stores functions importable from {', '.join(TRUSTED_MODULES)} (and print). "
@@ -204,7 +202,10 @@ class _Writer:
         if type(value) is list:
             return [self.encode(v, f"{where}[{i}]") for i, v in enumerate(value)]
         if type(value) is tuple:
-            return {_KIND: "tuple", "items": [self.encode(v, f"{where}[{i}]") for i, v in enumerate(value)]}
+            return {
+                _KIND: "tuple",
+                "items": [self.encode(v, f"{where}[{i}]") for i, v in enumerate(value)],
+            }
         if isinstance(value, dict) and type(value).__module__ in ("builtins", "collections"):
             keys = list(value)
             return {
@@ -212,8 +213,10 @@ class _Writer:
                 "keys": [self.encode(k, f"{where} key") for k in keys],
                 "values": [self.encode(value[k], f"{where}[{k!r}]") for k in keys],
             }
-        if isinstance(value, BaseEstimator) or hasattr(value, "get_params") or _is_trusted(
-            type(value).__module__
+        if (
+            isinstance(value, BaseEstimator)
+            or hasattr(value, "get_params")
+            or _is_trusted(type(value).__module__)
         ):
             return self._object(value, where)
         raise TypeError(
@@ -237,7 +240,12 @@ class _Writer:
             }
         if arr.dtype.kind in "USO":
             items = [self.encode(v, f"{where} item") for v in arr.ravel().tolist()]
-            return {_KIND: "ndarray", "dtype": arr.dtype.str, "shape": list(arr.shape), "data": items}
+            return {
+                _KIND: "ndarray",
+                "dtype": arr.dtype.str,
+                "shape": list(arr.shape),
+                "data": items,
+            }
         raise TypeError(f"{where}: arrays of dtype {arr.dtype} cannot be saved in the safe format.")
 
     def _object(self, obj, where: str) -> dict:
@@ -511,4 +519,3 @@ def load(path: str | os.PathLike, *, device: str | None = None, check_version: b
     except Exception as err:  # safetensors raises its own error types
         raise ValueError(f"{path}: the weight or array file is corrupt ({err}).") from err
     return _Reader(weights, arrays, device).decode(manifest["object"])
-

@@ -9,12 +9,12 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from _data import planted_trials
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import LogisticRegression
 
-from _data import planted_trials
 from skeegvid import CandidateSelector, EEGVIDClassifier, TLPPretrainer, make_preprocessing
 from skeegvid.config import data_dir
 from skeegvid.datasets.bciciv2b import load_bciciv2b
@@ -61,37 +61,56 @@ def _with(X, index, value):
 
 # ----------------------------------------------------------------------------- fit
 FIT_CASES = [
-    pytest.param(lambda X, y: (_with(X, (0, 0, 5), np.nan), y), ValueError,
-                 r"X contains 1 NaN or infinite value\(s\).*make_preprocessing", id="nan"),
-    pytest.param(lambda X, y: (_with(X, (1, 2, 3), np.inf), y), ValueError,
-                 "1 NaN or infinite", id="inf"),
-    pytest.param(lambda X, y: (X[..., None], y), ValueError,
-                 r"4 dimension\(s\)", id="wrong-ndim"),
-    pytest.param(lambda X, y: (X[0], y[:3]), ValueError,
-                 r"2-D array looks like one trial", id="2d-input"),
+    pytest.param(
+        lambda X, y: (_with(X, (0, 0, 5), np.nan), y),
+        ValueError,
+        r"X contains 1 NaN or infinite value\(s\).*make_preprocessing",
+        id="nan",
+    ),
+    pytest.param(
+        lambda X, y: (_with(X, (1, 2, 3), np.inf), y), ValueError, "1 NaN or infinite", id="inf"
+    ),
+    pytest.param(lambda X, y: (X[..., None], y), ValueError, r"4 dimension\(s\)", id="wrong-ndim"),
+    pytest.param(
+        lambda X, y: (X[0], y[:3]), ValueError, r"2-D array looks like one trial", id="2d-input"
+    ),
     pytest.param(lambda X, y: (X[:0], y[:0]), ValueError, "X is empty", id="empty-X"),
     pytest.param(lambda X, y: ([], []), ValueError, "X is empty", id="empty-list"),
-    pytest.param(lambda X, y: (X[:1], y[:1]), ValueError,
-                 r"y has 1 class\(es\)", id="one-trial"),
-    pytest.param(lambda X, y: (X, y[:-1]), ValueError,
-                 "X has 12 trials but y has 11 labels", id="X-y-length"),
-    pytest.param(lambda X, y: (X, np.zeros_like(y)), ValueError,
-                 "needs at least 2", id="single-class"),
-    pytest.param(lambda X, y: (X, _with(y.astype(float), 0, np.nan)), ValueError,
-                 "NaN or infinite labels", id="nan-label"),
+    pytest.param(lambda X, y: (X[:1], y[:1]), ValueError, r"y has 1 class\(es\)", id="one-trial"),
+    pytest.param(
+        lambda X, y: (X, y[:-1]), ValueError, "X has 12 trials but y has 11 labels", id="X-y-length"
+    ),
+    pytest.param(
+        lambda X, y: (X, np.zeros_like(y)), ValueError, "needs at least 2", id="single-class"
+    ),
+    pytest.param(
+        lambda X, y: (X, _with(y.astype(float), 0, np.nan)),
+        ValueError,
+        "NaN or infinite labels",
+        id="nan-label",
+    ),
     pytest.param(lambda X, y: (X, np.c_[y, y]), ValueError, "y must be 1-D", id="2d-y"),
-    pytest.param(lambda X, y: (X.astype(str), y), TypeError, "must be numeric",
-                 id="non-numeric"),
-    pytest.param(lambda X, y: (X.astype(object), y), TypeError, "must be numeric",
-                 id="object-dtype"),
+    pytest.param(lambda X, y: (X.astype(str), y), TypeError, "must be numeric", id="non-numeric"),
+    pytest.param(
+        lambda X, y: (X.astype(object), y), TypeError, "must be numeric", id="object-dtype"
+    ),
     pytest.param(lambda X, y: (X + 1j, y), TypeError, "real-valued", id="complex"),
-    pytest.param(lambda X, y: (X[:, :, : WIN // 2], y), ValueError,
-                 "shorter than one window of 64 samples", id="window-longer-than-trial"),
+    pytest.param(
+        lambda X, y: (X[:, :, : WIN // 2], y),
+        ValueError,
+        "shorter than one window of 64 samples",
+        id="window-longer-than-trial",
+    ),
     pytest.param(lambda X, y: (X[:, :0], y), ValueError, "0 channels", id="no-channels"),
-    pytest.param(lambda X, y: ([X[0], X[1, :2]], y[:2]), ValueError,
-                 "differ in their number of channels", id="ragged-channels"),
-    pytest.param(lambda X, y: ([X[0], X[1][0]], y[:2]), ValueError,
-                 "must be 2-D", id="ragged-ndim"),
+    pytest.param(
+        lambda X, y: ([X[0], X[1, :2]], y[:2]),
+        ValueError,
+        "differ in their number of channels",
+        id="ragged-channels",
+    ),
+    pytest.param(
+        lambda X, y: ([X[0], X[1][0]], y[:2]), ValueError, "must be 2-D", id="ragged-ndim"
+    ),
 ]
 
 
@@ -106,16 +125,27 @@ PARAM_CASES = [
     pytest.param(lambda: _clf(window_size=0), "window_size must be a positive", id="window-size"),
     pytest.param(lambda: _clf(decision="mean"), "decision must be one of", id="decision"),
     pytest.param(lambda: _clf(val_ratio=1.5), r"val_ratio must be in \[0, 1\)", id="val-ratio"),
-    pytest.param(lambda: TLPPretrainer("EEGNetv4", n_history=0, **FAST), "n_history must be",
-                 id="n-history"),
-    pytest.param(lambda: TLPPretrainer("EEGNetv4", ema_decay=2.0, **FAST), "ema_decay",
-                 id="ema-decay"),
-    pytest.param(lambda: EEGVIDClassifier("NoSuchNet", pretrain=False, **FAST), "NoSuchNet",
-                 id="unknown-backbone"),
-    pytest.param(lambda: EEGVIDClassifier("EEGNetv4", pretrain="yes", **FAST),
-                 "pretrain must be True, False", id="pretrain-type"),
-    pytest.param(lambda: _clf(sfreq=128.0), "Epochs have sfreq=64.0 Hz but the estimator was "
-                 "given sfreq=128.0", id="epochs-sfreq-vs-param"),
+    pytest.param(
+        lambda: TLPPretrainer("EEGNetv4", n_history=0, **FAST), "n_history must be", id="n-history"
+    ),
+    pytest.param(
+        lambda: TLPPretrainer("EEGNetv4", ema_decay=2.0, **FAST), "ema_decay", id="ema-decay"
+    ),
+    pytest.param(
+        lambda: EEGVIDClassifier("NoSuchNet", pretrain=False, **FAST),
+        "NoSuchNet",
+        id="unknown-backbone",
+    ),
+    pytest.param(
+        lambda: EEGVIDClassifier("EEGNetv4", pretrain="yes", **FAST),
+        "pretrain must be True, False",
+        id="pretrain-type",
+    ),
+    pytest.param(
+        lambda: _clf(sfreq=128.0),
+        "Epochs have sfreq=64.0 Hz but the estimator was given sfreq=128.0",
+        id="epochs-sfreq-vs-param",
+    ),
 ]
 
 
@@ -128,17 +158,24 @@ def test_bad_parameters(data, make, match):
 
 # ------------------------------------------------------------------------- predict
 PREDICT_CASES = [
-    pytest.param(lambda X: X[:, :2], "X has 2 channels, but the estimator was fitted on 3",
-                 id="channel-count"),
+    pytest.param(
+        lambda X: X[:, :2],
+        "X has 2 channels, but the estimator was fitted on 3",
+        id="channel-count",
+    ),
     pytest.param(lambda X: X[:, :, :40], "shorter than one window of 64", id="short-trials"),
     pytest.param(lambda X: _with(X, (0, 1, 1), -np.inf), "NaN or infinite", id="inf-predict"),
     pytest.param(lambda X: X[0], "looks like one trial", id="2d-predict"),
-    pytest.param(lambda X: _epochs(X, sfreq=128.0),
-                 "Epochs have sfreq=128.0 Hz, but the estimator was fitted at 64.0 Hz",
-                 id="epochs-sfreq"),
-    pytest.param(lambda X: _epochs(X, ch_names=["C3", "C4", "Pz"]),
-                 r"Epochs have channels \['C3', 'C4', 'Pz'\], but the estimator was fitted on",
-                 id="epochs-channel-set"),
+    pytest.param(
+        lambda X: _epochs(X, sfreq=128.0),
+        "Epochs have sfreq=128.0 Hz, but the estimator was fitted at 64.0 Hz",
+        id="epochs-sfreq",
+    ),
+    pytest.param(
+        lambda X: _epochs(X, ch_names=["C3", "C4", "Pz"]),
+        r"Epochs have channels \['C3', 'C4', 'Pz'\], but the estimator was fitted on",
+        id="epochs-channel-set",
+    ),
 ]
 
 
@@ -238,22 +275,42 @@ def selector():
 
 
 SELECTION_CASES = [
-    pytest.param(lambda s, X: s.predict(X[:2], [[0, 4], [1]]),
-                 r"Candidate cells \[4\] of trial 0 are outside the 2x2 grid", id="outside-grid"),
-    pytest.param(lambda s, X: s.predict(X[:2], [[0, -1], [1]]), "outside the 2x2 grid",
-                 id="negative-cell"),
-    pytest.param(lambda s, X: s.predict(X[:3], [[0, 1], [1, 2]]),
-                 "candidates has 2 entries but X has 3 trials", id="candidates-count"),
+    pytest.param(
+        lambda s, X: s.predict(X[:2], [[0, 4], [1]]),
+        r"Candidate cells \[4\] of trial 0 are outside the 2x2 grid",
+        id="outside-grid",
+    ),
+    pytest.param(
+        lambda s, X: s.predict(X[:2], [[0, -1], [1]]), "outside the 2x2 grid", id="negative-cell"
+    ),
+    pytest.param(
+        lambda s, X: s.predict(X[:3], [[0, 1], [1, 2]]),
+        "candidates has 2 entries but X has 3 trials",
+        id="candidates-count",
+    ),
     pytest.param(lambda s, X: s.predict(X[:1], [[]]), "has no candidates", id="no-candidates"),
-    pytest.param(lambda s, X: s.predict(X[:1], [[0.5, 1]]), "must be integers",
-                 id="non-integer-cells"),
-    pytest.param(lambda s, X: s.score(X[:2], [0, 5], [[0, 1], [1, 2]]),
-                 r"y_object\[1\] = 5 but trial 1 has 2 candidates", id="y-object"),
-    pytest.param(lambda s, X: CandidateSelector(LogisticRegression(), grid_shape=(1, 1)).fit(
-        X, np.arange(len(X)) % 2), "at least 2 cells", id="grid-too-small"),
-    pytest.param(lambda s, X: CandidateSelector(LogisticRegression(), grid_shape=(1, 3)).fit(
-        X, np.arange(len(X)) % 4), r"classes_ \[3\] are outside the 1x3 grid",
-        id="classes-outside-grid"),
+    pytest.param(
+        lambda s, X: s.predict(X[:1], [[0.5, 1]]), "must be integers", id="non-integer-cells"
+    ),
+    pytest.param(
+        lambda s, X: s.score(X[:2], [0, 5], [[0, 1], [1, 2]]),
+        r"y_object\[1\] = 5 but trial 1 has 2 candidates",
+        id="y-object",
+    ),
+    pytest.param(
+        lambda s, X: CandidateSelector(LogisticRegression(), grid_shape=(1, 1)).fit(
+            X, np.arange(len(X)) % 2
+        ),
+        "at least 2 cells",
+        id="grid-too-small",
+    ),
+    pytest.param(
+        lambda s, X: CandidateSelector(LogisticRegression(), grid_shape=(1, 3)).fit(
+            X, np.arange(len(X)) % 4
+        ),
+        r"classes_ \[3\] are outside the 1x3 grid",
+        id="classes-outside-grid",
+    ),
 ]
 
 
@@ -358,7 +415,9 @@ def test_cut_events_raises_only_documented_errors(n_samples, events, window):
     onsets = [o for o, _ in events]
     durations = [d for _, d in events]
     try:
-        windows, counts, kept = cut_events(data, onsets, durations, list(range(len(events))), window)
+        windows, counts, kept = cut_events(
+            data, onsets, durations, list(range(len(events))), window
+        )
     except ValueError as err:
         assert str(err)
         return

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
 from _data import planted_trials
+
 from skeegvid import EEGVIDClassifier
 
 FAST = dict(window_size=64, latent_dim=16, batch_size=32, verbose=0, max_epochs=2)

@@ -4,11 +4,11 @@ import warnings
 
 import numpy as np
 import pytest
+from _data import planted_trials
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, KFold
 from sklearn.pipeline import Pipeline
 
-from _data import planted_trials
 from skeegvid import TLPPretrainer
 
 distributed = pytest.importorskip("dask.distributed")

@@ -10,13 +10,13 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from _data import planted_trials
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, KFold, cross_validate
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 from skorch.callbacks import Callback
 
-from _data import planted_trials
 from skeegvid import EEGVIDClassifier, TLPPretrainer, make_preprocessing
 from skeegvid.preprocessing import ChannelStandardizer
 
@@ -80,11 +80,17 @@ def test_validation_split_is_by_whole_events(stage):
     X, y = _planted(n_trials=12, n_windows=3)
     key = f"split-{stage}"
     if stage == "stage1":
-        est = TLPPretrainer("EEGNetv4", max_epochs=2, val_ratio=0.25, callbacks=[BatchRecorder(key)], **FAST)
+        est = TLPPretrainer(
+            "EEGNetv4", max_epochs=2, val_ratio=0.25, callbacks=[BatchRecorder(key)], **FAST
+        )
     else:
         est = EEGVIDClassifier(
-            "EEGNetv4", pretrain=False, max_epochs=2, val_ratio=0.25,
-            callbacks=[BatchRecorder(key)], **FAST,
+            "EEGNetv4",
+            pretrain=False,
+            max_epochs=2,
+            val_ratio=0.25,
+            callbacks=[BatchRecorder(key)],
+            **FAST,
         )
     _fit(est, X, y)
     (batches,) = _runs(key)
@@ -115,8 +121,14 @@ def test_stage1_contexts_never_cross_an_event_or_the_split():
         X.append(trial)
     key = "contexts"
     pre = _fit(
-        TLPPretrainer("EEGNetv4", max_epochs=1, n_history=3, val_ratio=0.3,
-                      callbacks=[BatchRecorder(key)], **FAST),
+        TLPPretrainer(
+            "EEGNetv4",
+            max_epochs=1,
+            n_history=3,
+            val_ratio=0.3,
+            callbacks=[BatchRecorder(key)],
+            **FAST,
+        ),
         X,
         y,
     )

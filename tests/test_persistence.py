@@ -7,11 +7,11 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from _data import planted_trials
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import make_pipeline
 from skorch.callbacks import Callback, EarlyStopping
 
-from _data import planted_trials
 from skeegvid import (
     CandidateSelector,
     EEGVIDClassifier,
@@ -195,7 +195,9 @@ def test_version_is_recorded_and_checked(small_save, data, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error", VersionMismatchWarning)
         load(patch)  # a patch release reads it silently
-    newer = _rewrite_manifest(path, tmp_path / "newer", lambda m: m.__setitem__("format_version", 99))
+    newer = _rewrite_manifest(
+        path, tmp_path / "newer", lambda m: m.__setitem__("format_version", 99)
+    )
     with pytest.raises(ValueError, match="newer"):
         load(newer)
 
@@ -243,3 +245,65 @@ def test_load_leaves_global_rng_and_sets_device(small_save):
     assert restored.device == "cpu"
     assert next(restored.module_.parameters()).device.type == "cpu"
     assert restored.module_.training == clf.module_.training
+
+
+# ----------------------------------------------------------------------------- checkpoints
+class _Interrupt(Callback):
+    """Stop the fit at the start of epoch ``at`` (a crash, or Ctrl-C)."""
+
+    def __init__(self, at=3, error=RuntimeError):
+        self.at = at
+        self.error = error
+
+    def on_epoch_begin(self, net, **kwargs):
+        if len(net.history) == self.at:
+            raise self.error("interrupted")
+
+
+def _resumable(kind, callbacks):
+    # a large lr so that every epoch improves the validation loss: the best epoch
+    # (restored by early stopping) is then one trained after the interruption
+    params = dict(FAST, max_epochs=4, lr=1e-2, callbacks=callbacks)
+    if kind == "TLPPretrainer":
+        return TLPPretrainer("EEGNetv4", **params)
+    return EEGVIDClassifier("EEGNetv4", pretrain=False, **params)
+
+
+def _outputs(est, X):
+    return est.transform(X) if isinstance(est, TLPPretrainer) else est.predict_proba(X)
+
+
+@pytest.mark.parametrize(
+    ("kind", "error"),
+    [("TLPPretrainer", RuntimeError), ("EEGVIDClassifier", KeyboardInterrupt)],
+)
+def test_interrupted_fit_resumes_to_the_same_result(data, tmp_path, kind, error):
+    from skeegvid.checkpoint import TrainingCheckpoint
+
+    X, y = data
+    reference = _resumable(kind, None).fit(X, y)
+    first = _resumable(kind, [TrainingCheckpoint(tmp_path), _Interrupt(3, error)])
+    if error is RuntimeError:  # a crash propagates
+        with pytest.raises(RuntimeError, match="interrupted"):
+            first.fit(X, y)
+    else:  # skorch ends a Ctrl-C'd fit quietly, after 2 of 4 epochs
+        first.fit(X, y)
+        assert len(first.history_) == 3  # the third epoch was cut short
+    ckpt = TrainingCheckpoint(tmp_path)
+    resumed = _resumable(kind, [ckpt]).fit(X, y)
+    assert ckpt.resumed_from_ == 2
+    assert reference.history_[-1, "valid_loss_best"]  # the result depends on epochs 3-4
+    assert resumed.history_[:, "train_loss"] == pytest.approx(
+        reference.history_[:, "train_loss"], rel=0, abs=0
+    )
+    assert resumed.history_[:, "valid_loss"] == reference.history_[:, "valid_loss"]
+    np.testing.assert_array_equal(_outputs(resumed, X), _outputs(reference, X))
+
+    # a finished run restores its final state and trains no further epoch
+    again = TrainingCheckpoint(tmp_path)
+    done = _resumable(kind, [again]).fit(X, y)
+    assert again.resumed_from_ == 4 and len(done.history_) == 4
+    np.testing.assert_array_equal(_outputs(done, X), _outputs(reference, X))
+    # another run's checkpoint is refused
+    with pytest.raises(ValueError, match="belongs to another training run"):
+        _resumable(kind, [TrainingCheckpoint(tmp_path)]).fit(X[:, :, :128], y)
