@@ -10,7 +10,8 @@ are validated as float32 and cut once into a contiguous bank).
 
 The peak is the larger of ``resource.getrusage().ru_maxrss`` and psutil's
 RSS polled every 20 ms (when psutil is installed); the baseline is the RSS
-after importing torch/braindecode and before simulating the data.
+after importing torch/braindecode and a tiny warm-up fit, before simulating
+the data.
 
 Usage::
 
@@ -95,9 +96,13 @@ def main(argv=None) -> int:
 
     from skeegvid import TLPPretrainer
 
+    # A tiny fit first, so that lazily imported modules are in the baseline.
+    rng = np.random.default_rng(0)
+    TLPPretrainer(
+        "EEGNetv4", window_size=args.window_size, max_epochs=1, verbose=0, random_state=0
+    ).fit(rng.standard_normal((8, args.n_chans, 2 * args.window_size)), np.arange(8) % 2)
     baseline = _rss()
     n_times = args.n_windows * args.window_size
-    rng = np.random.default_rng(0)
     X = rng.standard_normal((args.n_trials, args.n_chans, n_times), dtype=np.float32)
     X = X.astype(args.dtype, copy=False)
     y = rng.integers(0, 2, args.n_trials)

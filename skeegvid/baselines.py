@@ -115,7 +115,10 @@ class WindowedClassifier(ClassifierMixin, BaseEstimator):
 
 def _anchor_preprocessing(sfreq: float, l_freq: float, h_freq: float) -> Pipeline:
     # No smoothing: the 8-30 Hz band is well below the smoother's roll-off anyway.
-    return make_preprocessing(sfreq, l_freq=l_freq, h_freq=h_freq, smoothing=None)
+    pipe = make_preprocessing(sfreq, l_freq=l_freq, h_freq=h_freq, smoothing=None)
+    # Drop the "passthrough" step: MOABB 1.7's evaluations mark every step of a
+    # fitted Pipeline and fail on a string step.
+    return Pipeline([(name, step) for name, step in pipe.steps if step != "passthrough"])
 
 
 def _finish(preprocessing, clf, window_size):

@@ -746,7 +746,9 @@ def make_report(results_csv, out_dir=None) -> Path:
         "",
         f"Source: `{results_csv}` ({len(frame)} rows). Accuracies in %, mean ± sd over "
         "seeds (sample sd). *Window* = every 1-s window decided alone (the study's level, "
-        "SPEC §9); *trial* = the trial's windows' mean log-probability (skeegvid's addition). "
+        "SPEC §9); *trial* = the trial's windows' mean log-probability (skeegvid's addition; "
+        "`tsrl`/`csp` decide on the whole trial and have no window level, `tsrl-win`/"
+        "`csp-win` are fitted on 1-s windows). "
         "The study's numbers (SPEC §11) are window-level, from its own runs (patience 100, up "
         "to 10,000 epochs on a GPU); budgets differ, so compare with care. Study values "
         "written `a (= b + g)` are derived from the study's plain-backbone number and its "
@@ -974,6 +976,12 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--lambda-cls", default=None, help="Stage 1 weights, e.g. 0,0.1,0.2,0.3")
     p.add_argument("--predictor", default=None, help="e.g. rope,lstm,gru,transformer")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="torch threads (default: torch's); on a shared CPU use the free cores",
+    )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument("--raise-errors", action="store_true", help="stop at the first failure")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -984,6 +992,10 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
 def run_benchmark_cli(args: argparse.Namespace) -> int:
     """Run the ``benchmark`` sub-command from parsed arguments; returns the exit code."""
     out = Path(args.out)
+    if getattr(args, "threads", None):
+        import torch
+
+        torch.set_num_threads(int(args.threads))
     if not args.report_only:
         for protocol in _parse_list(args.protocol):
             run_benchmark(

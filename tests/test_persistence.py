@@ -36,20 +36,25 @@ def data():
 
 @pytest.fixture(scope="module", params=list(BACKBONES))
 def fitted(request, data):
-    """A two-stage classifier (so also a fitted pretrainer) for each backbone."""
+    """A two-stage classifier (so also a fitted pretrainer) for each backbone, and its outputs."""
     X, y = data
     labels = np.array(["left", "right"])[y]
     clf = EEGVIDClassifier(request.param, module_kwargs=BACKBONES[request.param] or None, **FAST)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return clf.fit(X, labels)
+        clf.fit(X, labels)
+    return clf, _outputs_of(clf, X)
 
 
-def _same_fit(a, b, X):
-    np.testing.assert_array_equal(a.predict_proba(X), b.predict_proba(X))
-    np.testing.assert_array_equal(a.predict_proba_windows(X), b.predict_proba_windows(X))
-    np.testing.assert_array_equal(a.predict(X), b.predict(X))
-    np.testing.assert_array_equal(a.pretrainer_.transform(X), b.pretrainer_.transform(X))
+def _outputs_of(clf, X):
+    # Trial probabilities and labels derive from the window logits: compare those.
+    return clf.predict_proba_windows(X), clf.pretrainer_.transform_windows(X)
+
+
+def _same_fit(ref, b, X):
+    a, outputs = ref
+    for expected, got in zip(outputs, _outputs_of(b, X)):
+        np.testing.assert_array_equal(expected, got)
     for name in ["classes_", "train_events_", "val_events_"]:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
         assert getattr(a, name).dtype == getattr(b, name).dtype
@@ -64,20 +69,20 @@ def _same_fit(a, b, X):
 
 def test_pickle_round_trip(fitted, data):
     X, _ = data
-    restored = pickle.loads(pickle.dumps(fitted))
+    restored = pickle.loads(pickle.dumps(fitted[0]))
     _same_fit(fitted, restored, X)
-    pre = pickle.loads(pickle.dumps(fitted.pretrainer_))
-    np.testing.assert_array_equal(pre.transform_windows(X), fitted.pretrainer_.transform_windows(X))
+    assert restored.predict(X).tolist() == fitted[0].predict(X).tolist()
 
 
 @pytest.mark.parametrize("suffix", ["", ".zip"])
 def test_safe_round_trip(fitted, data, tmp_path, suffix):
     X, _ = data
+    clf = fitted[0]
     path = tmp_path / f"model{suffix}"
-    fitted.save(path)
+    clf.save(path)
     restored = EEGVIDClassifier.load(path)
     _same_fit(fitted, restored, X)
-    assert restored.get_params()["module"] == fitted.get_params()["module"]
+    assert restored.get_params()["module"] == clf.get_params()["module"]
     if not suffix:
         assert sorted(p.name for p in path.iterdir()) == [
             "arrays.safetensors",
@@ -88,9 +93,9 @@ def test_safe_round_trip(fitted, data, tmp_path, suffix):
         assert tree["state"]["classes_"]["data"] == ["left", "right"]
         assert tree["state"]["classes_"]["dtype"].startswith("<U")
     # the pretrainer alone, and the class-checking loader
-    fitted.pretrainer_.save(tmp_path / "pre")
+    clf.pretrainer_.save(tmp_path / "pre")
     pre = TLPPretrainer.load(tmp_path / "pre")
-    np.testing.assert_array_equal(pre.transform(X), fitted.pretrainer_.transform(X))
+    np.testing.assert_array_equal(pre.transform_windows(X), fitted[1][1])
     with pytest.raises(TypeError, match="not a TLPPretrainer"):
         TLPPretrainer.load(path)
 
