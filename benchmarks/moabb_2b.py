@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     suffix = "_smoke" if args.smoke else ""
     results.to_csv(out / f"moabb_2b{suffix}.csv", index=False)
 
-    score_cols = [c for c in results.columns if c.startswith("score")]
+    score_cols = [c for c in results.columns if c.startswith("score_")] or ["score"]
     summary = results.groupby(["evaluation", "pipeline"])[score_cols].agg(["mean", "std"])
     lines = [
         "# MOABB evaluations on BCI IV-2b (trial level)",

@@ -263,6 +263,8 @@ def cut_events(
     if window_size < 1:
         raise ValueError(f"window_size must be a positive integer, got {window_size}.")
     n_samples = data.shape[1]
+    if np.any(durations < 0):
+        raise ValueError("Event durations cannot be negative.")
     if np.any(onsets < 0) or np.any(onsets + durations > n_samples):
         raise ValueError("An event runs outside the recording.")
     pieces, counts, kept = [], [], []

@@ -425,7 +425,6 @@ def test_cut_events_raises_only_documented_errors(n_samples, events, window):
     assert np.all(counts >= 1) and len(kept) == len(counts)
 
 
-@pytest.mark.xfail(strict=True, reason="windows.cut_events accepts negative durations (lead)")
 def test_cut_events_rejects_negative_durations():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="negative"):
         cut_events(np.zeros((2, 10)), [5], [-1], ["a"], 1)

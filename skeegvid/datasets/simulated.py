@@ -36,10 +36,22 @@ __all__ = ["VIG48_CHANNELS", "simulate_vig48"]
 VIG48_CHANNELS = ("AF7", "AF8", "TP9", "TP10")
 
 # Amplitudes in Volts at ``signal_strength=1``.
-_EOG_H = 40e-6  # horizontal EOG at the outermost column
-_EOG_V = 30e-6  # vertical EOG at the outermost row
+_EOG_H = 28e-6  # horizontal EOG at the outermost column
+_EOG_V = 21e-6  # vertical EOG at the outermost row
 # How much of the frontal EOG reaches the mastoid electrodes (same side sign).
 _TP_COUPLING = 0.15
+# Cue-locked re-orienting (see the module docstring): the cued cell pulses every
+# ``_PULSE_PERIOD`` s; each pulse draws a saccade out to the cell, the gaze drifts back
+# by ``_HOLD_DRIFT`` of its eccentricity per second while on the cell, and a return
+# saccade gives up ``_RETURN * signal_strength`` of it (at most ``_MAX_RETURN``).
+_PULSE_PERIOD = 1.0
+_HOLD_DRIFT = 0.3
+_RETURN = 0.6
+_MAX_RETURN = 0.9
+# Alpha lateralisation: relative change of TP9/TP10 alpha amplitude per unit of
+# horizontal eccentricity at ``signal_strength=1`` (at most ``_MAX_ALPHA_LAT``).
+_ALPHA_LAT = 0.3
+_MAX_ALPHA_LAT = 0.6
 # Mixing of horizontal/vertical gaze into (AF7, AF8, TP9, TP10).
 _H_MIX = np.array([-1.0, 1.0, -_TP_COUPLING, _TP_COUPLING])
 _V_MIX = np.array([1.0, 1.0, 0.05, 0.05])
@@ -92,10 +104,13 @@ def _day_recording(
     # shift), the headband sits a little rotated (h/v mixing) and the frontal
     # contacts pick up more or less EOG. These scale with the signal, so they
     # keep cross-day decoding harder than within-day decoding at any strength.
-    calib = rng.normal(0.0, 0.3, 2)
-    angle = rng.normal(0.0, 0.35)
+    calib = rng.normal(0.0, 0.1, 2)
+    # The user's rhythm of the day: saccade latency and time spent on the cell.
+    latency = rng.uniform(0.1, 0.2)
+    hold_time = rng.uniform(0.35, 0.55)
+    angle = rng.normal(0.0, 0.1)
     rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-    rot = rot * np.exp(rng.normal(0.0, 0.3, 2))[:, None]
+    rot = rot * np.exp(rng.normal(0.0, 0.1, 2))[:, None]
 
     iti = rng.uniform(1.0, 2.0, len(labels))
     lead = int(round(1.0 * sfreq))
@@ -109,23 +124,32 @@ def _day_recording(
     # Gaze trace in normalised units: -1..1 from the left/bottom to the
     # right/top edge of the grid; 0 is the fixation cross between cues.
     gaze = np.zeros((2, n_samples))
-    drift_rate = 1.0  # fraction of the eccentricity lost per second of fixation
+    attended = np.zeros(n_samples)  # horizontal offset of the cued cell, 0 between cues
     half_w, half_h = max((n_cols - 1) / 2, 0.5), max((n_rows - 1) / 2, 0.5)  # 1-cell axes
+    period = max(int(round(_PULSE_PERIOD * sfreq)), 2)
+    depth = min(_RETURN * signal_strength, _MAX_RETURN)  # engagement grows with strength
     for label, onset, dur in zip(labels, onsets, durations, strict=True):
         row, col = divmod(int(label), n_cols)
         h = (col - (n_cols - 1) / 2) / half_w
         v = -(row - (n_rows - 1) / 2) / half_h
         target = np.array([h, v]) + calib + rng.normal(0.0, 0.06, 2)  # pointing error
-        start = onset + int(round(rng.uniform(0.15, 0.3) * sfreq))  # saccade latency
         stop = onset + int(dur)
-        pos = start
-        while pos < stop:
-            # One fixation: land near the target, drift back toward the centre.
-            seg = min(int(round(rng.uniform(0.3, 0.7) * sfreq)), stop - pos)
-            landing = target + rng.normal(0.0, 0.03, 2)  # micro-saccade jitter
-            decay = 1.0 - drift_rate * np.arange(seg) / sfreq
-            gaze[:, pos : pos + seg] = landing[:, None] * decay[None, :]
-            pos += seg
+        attended[onset:stop] = h
+        # The cued cell pulses once per period from the cue onset; each pulse draws an
+        # orienting saccade out to the cell (latency 150-300 ms for the first, shorter
+        # once the cell is known), a short hold with drift back, then a return saccade
+        # part of the way toward the centre. Every 1-s window therefore holds one
+        # out-and-back step pair whose signs and sizes encode the cell.
+        lat = np.r_[rng.uniform(0.15, 0.3), latency + rng.uniform(-0.03, 0.03, (int(dur) - 1) // period)]
+        outs = onset + np.arange(len(lat)) * period + np.round(lat * sfreq).astype(np.int64)
+        outs = outs[outs < stop]
+        ends = np.r_[outs[1:], stop]
+        for out, end in zip(outs, ends, strict=True):
+            landing = target + rng.normal(0.0, 0.03, 2)  # fixation jitter
+            seg = np.arange(end - out) / sfreq
+            hold = hold_time + rng.uniform(-0.05, 0.05)  # s on the cell before the return saccade
+            level = np.where(seg < hold, 1.0 - _HOLD_DRIFT * seg, 1.0 - depth)
+            gaze[:, out:end] = landing[:, None] * level[None, :]
     gaze += rng.normal(0.0, 0.01, (2, 1)) + 0.005 * _lowpass_noise(rng, 2, n_samples, sfreq, 2.0)
     # ~30 ms saccades: a short moving average turns the steps into ramps.
     gaze = uniform_filter1d(gaze, size=max(int(round(0.03 * sfreq)), 1), axis=1, mode="nearest")
@@ -149,7 +173,13 @@ def _day_recording(
     envelope = np.abs(_lowpass_noise(rng, 1, n_samples, sfreq, 0.5))[0]
     phase = rng.uniform(0, 2 * np.pi) + rng.normal(0.0, 0.3, n_chans)
     carrier = np.sin(2 * np.pi * alpha_freq * times[None, :] + phase[:, None])
-    alpha = 6e-6 * _ALPHA_MIX[:, None] * envelope[None, :] * carrier
+    # Covert attention to one side raises alpha over the same side and lowers it over
+    # the other (TP9 is left): a power cue to the column, invisible to window means.
+    lat = np.clip(_ALPHA_LAT * signal_strength * attended, -_MAX_ALPHA_LAT, _MAX_ALPHA_LAT)
+    lateral = np.ones((n_chans, n_samples))
+    lateral[2] -= lat
+    lateral[3] += lat
+    alpha = 6e-6 * _ALPHA_MIX[:, None] * lateral * envelope[None, :] * carrier
 
     # Background: pink noise (partly common to all channels) and slow drift.
     pink = 0.8 * _pink_noise(rng, n_chans, n_samples) + 0.6 * _pink_noise(rng, 1, n_samples)
