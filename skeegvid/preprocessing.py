@@ -709,7 +709,9 @@ def make_preprocessing(
     (:class:`RobustClipper`), ``"bandpass"`` (:class:`BandPassFilter`),
     ``"smooth"`` (:class:`Smoother`) and ``"standardize"``
     (:class:`ChannelStandardizer`, fitted on the training data only). A step
-    switched off is ``"passthrough"``, so the step names never change.
+    switched off is an identity ``FunctionTransformer`` (not the string
+    ``"passthrough"``, which MOABB 1.7's evaluations cannot handle), so the
+    step names never change.
 
     Parameters
     ----------
@@ -750,9 +752,16 @@ def make_preprocessing(
     return Pipeline(
         [
             ("repair", NonFiniteRepair(keep_epochs=True)),
-            ("clip", "passthrough" if clip_z is None else RobustClipper(clip_z, keep_epochs=True)),
+            ("clip", _identity() if clip_z is None else RobustClipper(clip_z, keep_epochs=True)),
             ("bandpass", BandPassFilter(sfreq, l_freq=l_freq, h_freq=h_freq, order=order)),
-            ("smooth", "passthrough" if smoothing in (None, 1) else Smoother(smoothing)),
-            ("standardize", ChannelStandardizer() if standardize else "passthrough"),
+            ("smooth", _identity() if smoothing in (None, 1) else Smoother(smoothing)),
+            ("standardize", ChannelStandardizer() if standardize else _identity()),
         ]
     )
+
+
+def _identity():
+    """A do-nothing step that accepts 3-D arrays, lists and Epochs."""
+    from sklearn.preprocessing import FunctionTransformer
+
+    return FunctionTransformer(None, validate=False)

@@ -19,7 +19,7 @@ from skeegvid.datasets import (
     read_muse_csv,
     simulate_vig48,
 )
-from skeegvid.windows import cut_events, make_windows
+from skeegvid.windows import make_windows
 
 
 def _real_folder(name: str):
@@ -109,47 +109,71 @@ def test_simulator_rejects_bad_input(kwargs, match):
         simulate_vig48(**kwargs)
 
 
-def _window_means_baseline(seed, signal_strength=1.0, n_trials=144):
-    """LR on per-window AF7/AF8 means (centred per day); returns (cross, within) accuracy."""
+def _bin_features(trials, pre):
+    """Preprocess, cut 1-s windows, average 16 bins per channel: (n_windows, 64), counts."""
+    from skeegvid.validation import to_windows
+
+    win, counts = to_windows([x.astype(np.float32) for x in pre.transform(trials)], 256)
+    return win.reshape(len(win), 4, 16, 16).mean(-1).reshape(len(win), -1), counts
+
+
+def _bin_lr():
+    return make_pipeline(StandardScaler(), LogisticRegression(max_iter=300, C=0.1))
+
+
+def _preprocessed_baseline(seed, signal_strength=1.0, grid_shape=(2, 4), n_trials=144):
+    """LR on preprocessed window bins, tested on the last third of day 2.
+
+    Both models train on ``2 * n_trials / 3`` cues: ``within`` on the first two thirds
+    of day 2, ``cross`` on the first third of days 0 and 1. Returns (cross, within).
+    """
+    from skeegvid.preprocessing import make_preprocessing
+
     sim = simulate_vig48(
         n_days=3,
         n_trials_per_day=n_trials,
-        grid_shape=(2, 4),
+        grid_shape=grid_shape,
         signal_strength=signal_strength,
         random_state=seed,
-        return_continuous=True,
     )
-    feats, labels, days, events = [], [], [], []
-    for d, rec in enumerate(sim.continuous):
-        ev = rec["events"]
-        win, n_win, kept = cut_events(rec["data"], ev.onset, ev.duration, ev.label, 256)
-        f = win[:, :2].mean(-1)
-        feats.append(f - f.mean(0))  # label-free per-day centring (DC offsets differ per day)
-        labels.append(np.repeat(ev.label.to_numpy()[kept], n_win))
-        days.append(np.full(n_win.sum(), d))
-        events.append(np.repeat(kept, n_win))
-    F, y, day, event = map(np.concatenate, (feats, labels, days, events))
-    clf = make_pipeline(StandardScaler(), LogisticRegression())
-    train = day < 2
-    cross = clf.fit(F[train], y[train]).score(F[~train], y[~train])
-    within = []
-    for d in range(3):
-        tr = (day == d) & (event < 2 * n_trials // 3)
-        te = (day == d) & (event >= 2 * n_trials // 3)
-        within.append(clf.fit(F[tr], y[tr]).score(F[te], y[te]))
-    return cross, float(np.mean(within))
+    pre = make_preprocessing(256.0).fit([x for x, d in zip(sim.X, sim.day, strict=True) if d < 2])
+    F, counts = _bin_features(sim.X, pre)
+    y, day = np.repeat(sim.y, counts), np.repeat(sim.day, counts)
+    event = np.repeat(np.arange(len(sim.y)) % n_trials, counts)  # index inside the day
+    test = (day == 2) & (event >= 2 * n_trials // 3)
+    cross = (day < 2) & (event < n_trials // 3)
+    within = (day == 2) & (event < 2 * n_trials // 3)
+    return tuple(_bin_lr().fit(F[m], y[m]).score(F[test], y[test]) for m in (cross, within))
 
 
-def test_simulator_window_baseline_within_beats_cross_day():
+def test_simulator_signal_survives_preprocessing_within_beats_cross_day():
+    """The planted signal survives the 0.5-45 Hz band-pass and clipping, in every window."""
     chance = 1 / 8
-    scores = np.array([_window_means_baseline(seed) for seed in range(3)])
-    cross, within = scores.mean(0)
-    assert within > 4 * chance
-    assert cross > 2 * chance
-    assert within - cross > 0.04
+    cross, within = np.mean([_preprocessed_baseline(seed) for seed in range(3)], axis=0)
+    assert cross > 4 * chance  # measured 0.64
+    assert within > cross + 0.03  # measured 0.72 vs 0.64 at equal training size
     # Control: without the planted signal the same baseline is at chance.
-    cross0, within0 = _window_means_baseline(0, signal_strength=0.0, n_trials=96)
-    assert within0 < 2 * chance and cross0 < 2 * chance
+    cross0, within0 = _preprocessed_baseline(0, signal_strength=0.0, n_trials=96)
+    assert cross0 < 2 * chance and within0 < 2 * chance
+
+
+def test_simulator_48_cells_cross_day_grows_with_strength():
+    """The study's 6 x 8 task: cross-day window Top-1 of an LR after the preprocessing."""
+    from skeegvid.preprocessing import make_preprocessing
+
+    scores = {}
+    for strength in (1.0, 3.0):  # strength 0 is at chance: see the 2 x 4 control above
+        sim = simulate_vig48(n_days=3, n_trials_per_day=96, signal_strength=strength)
+        train = sim.day < 2
+        X_tr = [x for x, k in zip(sim.X, train, strict=True) if k]
+        X_te = [x for x, k in zip(sim.X, train, strict=True) if not k]
+        pre = make_preprocessing(256.0).fit(X_tr)
+        (F_tr, c_tr), (F_te, c_te) = _bin_features(X_tr, pre), _bin_features(X_te, pre)
+        clf = _bin_lr().fit(F_tr, np.repeat(sim.y[train], c_tr))
+        scores[strength] = clf.score(F_te, np.repeat(sim.y[~train], c_te))
+    chance = 1 / 48
+    assert scores[1.0] > 3 * chance  # measured 0.10
+    assert scores[3.0] > scores[1.0] + 0.03  # measured 0.16
 
 
 # --------------------------------------------------------------------------- MOABB: simulated

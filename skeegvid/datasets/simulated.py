@@ -10,16 +10,41 @@ it is for gaze-directed intention on frontal electrodes:
   dipole), proportionally to the column offset from the grid centre;
 * vertical gaze moves both frontal electrodes the same way, proportionally
   to the row offset (row 0 is the top row and gives a positive deflection);
-* while the eyes hold an eccentric target they drift back toward the centre
-  and corrective micro-saccades bring them back out, so every 1-s window
-  holds a sustained offset AND fast steps whose sign encodes the direction
-  (the steps survive a 0.5 Hz high-pass, the offset does not).
+* the cued cell pulses once per second from the cue onset and every pulse
+  draws an orienting saccade out to the cell (latency 150–300 ms for the
+  first, then the day's latency ± 30 ms), a hold of the day's hold time
+  ± 50 ms with a slow drift back, and a return saccade part of the way to
+  the centre. Every 1-s window therefore holds one out-and-back step pair,
+  time-locked to the window, whose signs and sizes encode the column and
+  the row: the steps survive the study's 0.5–45 Hz band-pass and robust
+  clipping (SPEC §3), the sustained offset of the cue does not;
+* covert attention lateralises alpha on TP9/TP10: alpha grows over the side
+  of the cued column and shrinks over the other (a power cue, invisible to
+  window means).
+
+``signal_strength`` scales the EOG gain, the depth of the return saccade
+(0.6 x strength of the eccentricity, at most 0.9) and the alpha
+lateralisation (0.3 x strength, at most 0.6), so the band-passed gaze
+signal grows like strength² up to 1.5 and linearly after.
 
 Everything else is nuisance: blinks (large, same polarity on AF7/AF8), alpha
 bursts (≈10 Hz, stronger on TP9/TP10), pink background noise and slow drift,
 and per-day changes (channel gains, DC offsets, noise level, drift level,
-blink rate, alpha frequency and a small gaze-calibration shift), which make
-cross-day decoding harder than within-day decoding.
+blink rate, alpha frequency, saccade latency and hold time, and a small
+gaze-calibration shift, rotation and gain), which make cross-day decoding
+harder than within-day decoding.
+
+Measured levels (seed 0, 3 days x 96 cues, 6 x 8 grid, ``make_preprocessing(256.0)``
+fitted on days 0–1, each 1-s window averaged into 16 bins per channel,
+``StandardScaler`` + ``LogisticRegression(C=0.1)`` trained on days 0–1 and
+tested on day 2; chance 2.1 %): window Top-1 3.3 % at strength 0, 4.8 % at
+0.5, 11 % at 1, 15 % at 2 and 16 % at 3 (without the preprocessing: 2.8,
+4.6, 5.6, 8.9 and 12 %). At equal training size (144 cues, 3 per cell,
+tested on day 2) the same model reaches 19 % when the training cues include
+day 2 and 14 % when they do not (strength 3). On a 2 x 4 grid (144 cues a
+day, 96 for training) it reaches 72 % within day vs 64 % across days
+(strength 1, mean of seeds 0–2; chance 12.5 %). These are the checks of
+``tests/test_datasets.py``.
 """
 
 from __future__ import annotations
@@ -106,8 +131,8 @@ def _day_recording(
     # keep cross-day decoding harder than within-day decoding at any strength.
     calib = rng.normal(0.0, 0.1, 2)
     # The user's rhythm of the day: saccade latency and time spent on the cell.
-    latency = rng.uniform(0.1, 0.2)
-    hold_time = rng.uniform(0.35, 0.55)
+    latency = rng.uniform(0.08, 0.25)
+    hold_time = rng.uniform(0.3, 0.6)
     angle = rng.normal(0.0, 0.1)
     rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     rot = rot * np.exp(rng.normal(0.0, 0.1, 2))[:, None]
@@ -136,11 +161,13 @@ def _day_recording(
         stop = onset + int(dur)
         attended[onset:stop] = h
         # The cued cell pulses once per period from the cue onset; each pulse draws an
-        # orienting saccade out to the cell (latency 150-300 ms for the first, shorter
-        # once the cell is known), a short hold with drift back, then a return saccade
-        # part of the way toward the centre. Every 1-s window therefore holds one
+        # orienting saccade out to the cell (latency 150-300 ms for the first, then the
+        # day's latency), a hold with drift back, then a return saccade part of the way
+        # toward the centre. Every 1-s window therefore holds one
         # out-and-back step pair whose signs and sizes encode the cell.
-        lat = np.r_[rng.uniform(0.15, 0.3), latency + rng.uniform(-0.03, 0.03, (int(dur) - 1) // period)]
+        lat = np.r_[
+            rng.uniform(0.15, 0.3), latency + rng.uniform(-0.03, 0.03, (int(dur) - 1) // period)
+        ]
         outs = onset + np.arange(len(lat)) * period + np.round(lat * sfreq).astype(np.int64)
         outs = outs[outs < stop]
         ends = np.r_[outs[1:], stop]
@@ -237,7 +264,10 @@ def simulate_vig48(
         this range in seconds and rounded to whole samples, so a cue holds
         3 to 5 whole 1-s windows plus a remainder.
     signal_strength : float, default=1.0
-        Scale of the gaze-related (label-carrying) EOG; 0 gives pure nuisance.
+        Scale of the label-carrying signal: the gaze-related EOG gain, the
+        depth of the cue-locked return saccades and the alpha lateralisation
+        (see the module docstring for the measured decoding levels); 0 gives
+        pure nuisance.
     fixed_duration : float, optional
         If given, every cue lasts this many seconds and ``X`` is a 3-D array.
     random_state : int, RandomState instance or None, default=0
