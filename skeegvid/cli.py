@@ -32,6 +32,8 @@ def _add_demo(subparsers) -> None:
     p.add_argument("--epochs", type=int, default=d.max_epochs, help="max epochs of each stage")
     p.add_argument("--patience", type=int, default=d.patience)
     p.add_argument("--latent-dim", type=int, default=d.latent_dim)
+    p.add_argument("--lr-stage1", type=float, default=d.lr_stage1)
+    p.add_argument("--lr-stage2", type=float, default=d.lr_stage2)
     p.add_argument(
         "--full-encoder",
         action="store_true",
@@ -56,6 +58,8 @@ def _run_demo(args) -> int:
         max_epochs=args.epochs,
         patience=args.patience,
         latent_dim=args.latent_dim,
+        lr_stage1=args.lr_stage1,
+        lr_stage2=args.lr_stage2,
         n_objects=args.objects,
         seed=args.seed,
         device=args.device,

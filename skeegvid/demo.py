@@ -22,18 +22,20 @@ __all__ = ["DemoConfig", "run_demo"]
 
 @dataclass
 class DemoConfig:
-    """Size and training budget of the demo (defaults fit ~5 min on 2 CPU cores)."""
+    """Size and training budget of the demo (defaults: about 1.5 min on 2 CPU cores)."""
 
     n_days: int = 3
     n_trials_per_day: int = 96
     signal_strength: float = 1.5
-    max_epochs: int = 15
-    patience: int = 5
+    max_epochs: int = 40
+    patience: int = 10
     latent_dim: int = 64
     encoder: dict = field(default_factory=lambda: dict(emb_dim=32, n_layers=1, pool=8))
     n_objects: int = 4
+    # The study's 3e-4 / 1e-4, scaled up for a short CPU budget, keeping the
+    # study's ratio of Stage 1 to Stage 2 learning rate.
     lr_stage1: float = 1e-3
-    lr_stage2: float = 1e-3
+    lr_stage2: float = 3e-4
     seed: int = 0
     device: str = "cpu"
     out: str = "skeegvid-demo"
