@@ -50,12 +50,13 @@ def _epoch_time(history) -> float:
     return float(np.min(durs[1:] if len(durs) > 1 else durs))
 
 
-def time_stage1(name, X, y, epochs, device, window_size) -> tuple[float, int]:
+def time_stage1(name, X, y, epochs, device, window_size, latent_dim=128) -> tuple[float, int]:
     from skeegvid import TLPPretrainer
 
     pre = TLPPretrainer(
         name,
         window_size=window_size,
+        latent_dim=latent_dim,
         max_epochs=epochs,
         patience=None,
         val_ratio=0.0,
@@ -115,6 +116,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave as is)")
     parser.add_argument("--smoke", action="store_true", help="tiny setting (seconds)")
+    parser.add_argument("--latent-dim", type=int, default=128, help="Stage 1 latent width d")
     parser.add_argument("--out", default=str(HERE / "results"))
     args = parser.parse_args(argv)
     if args.smoke:
@@ -136,7 +138,11 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         s1s, sups = [], []
         for _ in range(max(1, args.repeats)):
-            s1s.append(time_stage1(name, X, y, args.epochs, args.device, args.window_size)[0])
+            s1s.append(
+                time_stage1(
+                    name, X, y, args.epochs, args.device, args.window_size, args.latent_dim
+                )[0]
+            )
             sups.append(time_supervised(name, X, y, args.epochs, args.device, args.window_size))
         s1, sup = min(s1s), min(sups)
         rows.append(
@@ -157,6 +163,7 @@ def main(argv=None) -> int:
         "device": args.device,
         "n_windows_total": args.n_trials * args.n_windows,
         "batch_size": 64,
+        "latent_dim": args.latent_dim,
         "torch_threads": torch.get_num_threads(),
     }
     machine = {
@@ -167,7 +174,9 @@ def main(argv=None) -> int:
     }
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    suffix = "_smoke" if args.smoke else ""
+    suffix = ("_smoke" if args.smoke else "") + (
+        f"_d{args.latent_dim}" if args.latent_dim != 128 else ""
+    )
     payload = {
         "command": " ".join(["python", "benchmarks/stage1_speed.py", *sys.argv[1:]]),
         "setting": setting,

@@ -24,6 +24,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
 from .segmenters import ClassicalSegmenter, SAMSegmenter, Segmenter, check_image
+from .validation import check_grid_shape as _check_grid_shape
 
 __all__ = [
     "CandidateSelector",
@@ -33,18 +34,6 @@ __all__ = [
     "cell_index_map",
     "masks_to_cells",
 ]
-
-
-def _check_grid_shape(grid_shape) -> tuple[int, int]:
-    try:
-        n_rows, n_cols = (int(v) for v in grid_shape)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
-        ) from None
-    if n_rows < 1 or n_cols < 1 or n_rows * n_cols < 2:
-        raise ValueError(f"grid_shape must hold at least 2 cells, got {grid_shape!r}.")
-    return n_rows, n_cols
 
 
 def cell_index_map(image_shape: tuple[int, int], grid_shape=(6, 8)) -> np.ndarray:

@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = [
     "TrialInfo",
+    "check_grid_shape",
     "check_labels",
     "check_trials",
     "to_windows",
@@ -212,3 +213,16 @@ def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
     if n_classes < min_classes:
         raise ValueError(f"y has {n_classes} class(es); a classifier needs at least {min_classes}.")
     return y
+
+
+def check_grid_shape(grid_shape) -> tuple[int, int]:
+    """Check an ``(n_rows, n_cols)`` grid of at least two cells; return it as ints."""
+    try:
+        n_rows, n_cols = (int(v) for v in grid_shape)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
+        ) from None
+    if n_rows < 1 or n_cols < 1 or n_rows * n_cols < 2:
+        raise ValueError(f"grid_shape must hold at least 2 cells, got {grid_shape!r}.")
+    return n_rows, n_cols

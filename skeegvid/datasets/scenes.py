@@ -16,6 +16,8 @@ from collections.abc import Sequence
 import numpy as np
 from sklearn.utils import Bunch, check_random_state
 
+from ..validation import check_grid_shape as _check_grid
+
 __all__ = ["simulate_scene", "simulate_selection_session"]
 
 # Saturated object colours (RGB in [0, 1]); the table is a low-saturation colour.
@@ -41,18 +43,6 @@ _TABLES = np.array(
     ]
 )
 _MIN_DELTA_E = 35.0  # object colours must stand out from the table this much
-
-
-def _check_grid(grid_shape) -> tuple[int, int]:
-    try:
-        n_rows, n_cols = (int(v) for v in grid_shape)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
-        ) from None
-    if n_rows < 1 or n_cols < 1:
-        raise ValueError(f"grid_shape must be positive, got {grid_shape!r}.")
-    return n_rows, n_cols
 
 
 def simulate_scene(

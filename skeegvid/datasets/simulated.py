@@ -55,6 +55,8 @@ from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
 from scipy.ndimage import uniform_filter1d
 from sklearn.utils import Bunch, check_random_state
 
+from ..validation import check_grid_shape as _check_grid
+
 __all__ = ["VIG48_CHANNELS", "simulate_vig48"]
 
 #: Channel order of the simulator (and of the study's Muse montage).
@@ -222,17 +224,6 @@ def _day_recording(
 
     data = gain[:, None] * (eog + blink_part + alpha + background + drift) + dc_offset[:, None]
     return data, onsets
-
-
-def _check_grid(grid_shape) -> tuple[int, int]:
-    try:
-        n_rows, n_cols = (int(v) for v in grid_shape)
-    except (TypeError, ValueError):
-        msg = f"grid_shape must be a pair (n_rows, n_cols), got {grid_shape!r}."
-        raise ValueError(msg) from None
-    if n_rows < 1 or n_cols < 1 or n_rows * n_cols < 2:
-        raise ValueError(f"grid_shape must hold at least 2 cells, got {grid_shape!r}.")
-    return n_rows, n_cols
 
 
 def simulate_vig48(
