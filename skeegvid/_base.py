@@ -168,5 +168,6 @@ class _PickledModule:
         self.payload = payload
 
 
-def warn_once(message: str, category=UserWarning) -> None:
+def warn_user(message: str, category=UserWarning) -> None:
+    """Warn, pointing at the caller of the estimator method."""
     warnings.warn(message, category, stacklevel=3)

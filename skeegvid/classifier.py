@@ -11,7 +11,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import ContextEstimatorMixin, seeded, warn_once
+from ._base import ContextEstimatorMixin, seeded, warn_user
 from .pretrain import TLPPretrainer
 from .validation import check_labels
 
@@ -233,7 +233,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         self.stages_ = []
         if pretrainer is not None and not _is_fitted(pretrainer):
             if counts.max() < 2:
-                warn_once(
+                warn_user(
                     "Every trial is a single window, so Stage 1 has no (history, next window) "
                     "pair to learn from; training Stage 2 only."
                 )
