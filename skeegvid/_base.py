@@ -129,6 +129,24 @@ class ContextEstimatorMixin:
     def _windows(self, X):
         return to_windows(X, self.window_size_)
 
+    def _predict_windows(self, X, keys) -> tuple[dict, np.ndarray]:
+        """Validate ``X``, cut it once and run the fitted module on every window.
+
+        Returns the outputs named by ``keys`` (windows in trial order) and the
+        number of windows of each trial.
+        """
+        X = self._validate_predict_input(X)
+        bank, counts = self._windows(X)
+        out = self._forward_all(self.module_, bank, counts, keys, self._events_per_batch(counts))
+        return out, counts
+
+    def window_trial_index(self, X) -> np.ndarray:
+        """Trial index of each window of the per-window methods (no network run)."""
+        X = self._validate_predict_input(X)
+        lengths = [X.shape[2]] * len(X) if isinstance(X, np.ndarray) else [x.shape[1] for x in X]
+        counts = np.asarray(lengths) // self.window_size_
+        return np.repeat(np.arange(len(counts)), counts)
+
     # -- saving ------------------------------------------------------------------
     def save(self, path, **kwargs):
         """Save without pickle (JSON + safetensors); see :func:`skeegvid.persistence.save`."""

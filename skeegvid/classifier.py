@@ -379,12 +379,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         -------
         ndarray of shape (n_windows_total, n_classes)
         """
-        X = self._validate_predict_input(X)
-        bank, counts = self._windows(X)
-        out = self._forward_all(
-            self.module_, bank, counts, ["logits"], self._events_per_batch(counts)
-        )
-        return out["logits"].astype(np.float64)
+        return self._predict_windows(X, ["logits"])[0]["logits"].astype(np.float64)
 
     def predict_proba_windows(self, X) -> np.ndarray:
         """Class probabilities of every window (the study's level)."""
@@ -395,19 +390,9 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         scores = self.decision_function_windows(X)  # raises NotFittedError before classes_
         return self.classes_[scores.argmax(axis=1)]
 
-    def window_trial_index(self, X) -> np.ndarray:
-        """Trial index of each window of the ``*_windows`` methods."""
-        X = self._validate_predict_input(X)
-        _, counts = self._windows(X)
-        return np.repeat(np.arange(len(counts)), counts)
-
     # -- trial-level decisions -------------------------------------------------------
     def _trial_scores(self, X) -> np.ndarray:
-        X = self._validate_predict_input(X)
-        bank, counts = self._windows(X)
-        out = self._forward_all(
-            self.module_, bank, counts, ["logits"], self._events_per_batch(counts)
-        )
+        out, counts = self._predict_windows(X, ["logits"])
         logp = log_softmax(out["logits"].astype(np.float64), axis=1)
         index = np.repeat(np.arange(len(counts)), counts)
         if self.decision == "last":
@@ -476,9 +461,9 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
     def top_k_score(self, X, y, k: int = 5, level: str = "window") -> float:
         """Top-k accuracy at window or trial level (Top-1/Top-5 for 48 cells)."""
         if level == "window":
-            scores = self.decision_function_windows(X)
-            index = self.window_trial_index(X)
-            true = self._encode_true(y, int(index.max()) + 1)[index]
+            out, counts = self._predict_windows(X, ["logits"])
+            scores = out["logits"]
+            true = np.repeat(self._encode_true(y, len(counts)), counts)
         elif level == "trial":
             scores = self._trial_scores(X)
             true = self._encode_true(y, len(scores))

@@ -325,12 +325,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         ndarray of shape (n_windows_total, 3 * latent_dim)
             Windows in trial order (see :meth:`window_trial_index`).
         """
-        X = self._validate_predict_input(X)
-        bank, counts = self._windows(X)
-        out = self._forward_all(
-            self.module_, bank, counts, ["s_current", "c", "w"], self._events_per_batch(counts)
-        )
-        return np.concatenate([out["s_current"], out["c"], out["w"]], axis=1)
+        return self._window_features(X)[0]
+
+    def _window_features(self, X) -> tuple[np.ndarray, np.ndarray]:
+        out, counts = self._predict_windows(X, ["s_current", "c", "w"])
+        return np.concatenate([out["s_current"], out["c"], out["w"]], axis=1), counts
 
     def transform(self, X) -> np.ndarray:
         """Per-trial features: the mean over its windows of ``[S_t, c_t, w_t]``.
@@ -339,19 +338,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         -------
         ndarray of shape (n_trials, 3 * latent_dim)
         """
-        feats = self.transform_windows(X)
-        index = self.window_trial_index(X)
-        n_trials = int(index.max()) + 1
-        sums = np.zeros((n_trials, feats.shape[1]), dtype=np.float64)
+        feats, counts = self._window_features(X)
+        index = np.repeat(np.arange(len(counts)), counts)
+        sums = np.zeros((len(counts), feats.shape[1]), dtype=np.float64)
         np.add.at(sums, index, feats)
-        return (sums / np.bincount(index, minlength=n_trials)[:, None]).astype(np.float32)
-
-    def window_trial_index(self, X) -> np.ndarray:
-        """Trial index of each window returned by :meth:`transform_windows`."""
-        check_is_fitted(self, "module_")
-        X = self._validate_predict_input(X)
-        _, counts = self._windows(X)
-        return np.repeat(np.arange(len(counts)), counts)
+        return (sums / counts[:, None]).astype(np.float32)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
