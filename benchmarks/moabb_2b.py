@@ -52,8 +52,8 @@ def _redirect_home(folder: Path) -> None:
 
 
 def build_pipelines(models, budget, max_epochs, patience, device, anchors=True) -> dict:
-    from skeegvid.baselines import make_csp_lda, make_ts_lr
-    from skeegvid.benchmark import make_estimator
+    from skeegvid.evaluation.baselines import make_csp_lda, make_ts_lr
+    from skeegvid.evaluation.runner import make_estimator
 
     pipes = {}
     for model in models:
@@ -97,8 +97,8 @@ def main(argv=None) -> int:
     import pandas as pd
     from moabb.evaluations import CrossSessionEvaluation, WithinSessionEvaluation
 
-    from skeegvid.benchmark import _parse_ints, _parse_list
     from skeegvid.datasets import BCIIV2bLocal, make_moabb_paradigm
+    from skeegvid.evaluation.runner import _parse_ints, _parse_list
 
     dataset = BCIIV2bLocal(path=args.data)
     subjects = _parse_ints(args.subjects)

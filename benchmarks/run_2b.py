@@ -46,7 +46,7 @@ SMOKE = [
 
 
 def main(argv=None) -> int:
-    from skeegvid.benchmark import add_benchmark_parser
+    from skeegvid.cli import add_benchmark_parser
 
     argv = list(sys.argv[1:] if argv is None else argv)
     smoke = "--smoke" in argv

@@ -4,7 +4,8 @@ The estimators follow scikit-learn's API and wrap braindecode models:
 
 - :class:`TLPPretrainer` — Stage 1, a transformer giving trial embeddings;
 - :class:`EEGVIDClassifier` — Stage 2, window- and trial-level decoding;
-- :class:`CandidateSelector` — candidate-constrained target selection.
+- :class:`CandidateSelector` — candidate-constrained target selection;
+- :func:`make_pipeline` — a Pipeline that also routes the per-window methods.
 
 Heavy dependencies (torch, braindecode, MOABB) load on first use.
 """
@@ -21,8 +22,10 @@ __all__ = [
     "EEGVIDClassifier",
     "EEGVIDEncoder",
     "TLPPretrainer",
+    "WindowPipeline",
     "__version__",
     "calibrate",
+    "make_pipeline",
     "make_preprocessing",
 ]
 
@@ -33,12 +36,17 @@ _LAZY = {
     "CandidateSelector": ("skeegvid.selection", "CandidateSelector"),
     "EEGVIDEncoder": ("skeegvid.nn.encoder", "EEGVIDEncoder"),
     "make_preprocessing": ("skeegvid.preprocessing", "make_preprocessing"),
+    "make_pipeline": ("skeegvid.pipeline", "make_pipeline"),
+    "WindowPipeline": ("skeegvid.pipeline", "WindowPipeline"),
 }
 
 
 def __getattr__(name: str):
     if name == "EEGNetv4":
         # braindecode renamed EEGNetv4 to EEGNet; keep the old name importable.
+        from ._runtime import install_warning_filters
+
+        install_warning_filters()
         from braindecode.models import EEGNet
 
         return EEGNet

@@ -12,8 +12,9 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._serialization import dump_module, load_module
 from .nn.data import EventCollator, EventDataset
-from .validation import check_trials, to_windows
-from .windows import event_train_val_split
+from .scaling import InputScaling, fit_input_scaling
+from .validation import check_trials, check_window_length
+from .windows import event_rows, event_train_val_split, to_windows, trial_index
 
 __all__ = ["ContextEstimatorMixin"]
 
@@ -57,11 +58,29 @@ class ContextEstimatorMixin:
             return size
         if sfreq is not None:
             return int(round(sfreq))  # one-second windows (SPEC §1)
+        warn_user(
+            f"{type(self).__name__}: the sampling rate is unknown (array input and sfreq=None), "
+            f"so windows are {DEFAULT_WINDOW_SIZE} samples, i.e. 1 s only at 250 Hz. Pass "
+            "sfreq= (e.g. 250 for BCI IV, 256 for Muse) or window_size= to set it.",
+            stacklevel=5,
+        )
         return DEFAULT_WINDOW_SIZE
 
     def _validate_fit_input(self, X):
+        """Validate training trials once; learn channels, sampling rate and window size.
+
+        Returns
+        -------
+        X : validated trials (float32 array or list of arrays)
+        info : TrialInfo
+        """
         X, info = check_trials(X)
-        ch_names = info.ch_names  # only Epochs carry them; X is an array from here on
+        self._adopt_input_info(info)
+        check_window_length(info.n_times, info.n_chans, self.window_size_)
+        return X, info
+
+    def _adopt_input_info(self, info) -> None:
+        """Set ``n_chans_``, ``window_size_``, ``sfreq_`` and ``ch_names_`` from ``info``."""
         sfreq = info.sfreq if info.sfreq is not None else self.sfreq
         if (
             info.sfreq is not None
@@ -71,13 +90,10 @@ class ContextEstimatorMixin:
             raise ValueError(
                 f"Epochs have sfreq={info.sfreq} Hz but the estimator was given sfreq={self.sfreq}."
             )
-        window_size = self._resolve_window_size(sfreq)
-        X, info = check_trials(X, window_size=window_size)
+        self.window_size_ = self._resolve_window_size(sfreq)
         self.n_chans_ = info.n_chans
-        self.window_size_ = window_size
         self.sfreq_ = sfreq
-        self.ch_names_ = ch_names
-        return X
+        self.ch_names_ = info.ch_names  # only Epochs carry them
 
     def _validate_predict_input(self, X):
         check_is_fitted(self, "module_")
@@ -101,6 +117,65 @@ class ContextEstimatorMixin:
         # pass per window), so convert it to events per batch.
         mean = float(np.mean(n_samples_per_event)) if len(n_samples_per_event) else 1.0
         return max(1, int(round(self.batch_size / max(mean, 1.0))))
+
+    # -- training (both stages) ---------------------------------------------------
+    def _train_net(
+        self,
+        module,
+        criterion,
+        bank: np.ndarray,
+        counts: np.ndarray,
+        y_enc: np.ndarray,
+        train_events: np.ndarray,
+        val_events: np.ndarray,
+        *,
+        include_last: bool,
+        terms: list[str],
+        ema_decay: float | None,
+        batch_counts: np.ndarray,
+        **criterion_params,
+    ) -> None:
+        """Train ``module`` with skorch on event batches; set ``module_`` and ``history_``.
+
+        The one training path of both stages: AdamW, a predefined validation
+        split by whole events, per-term scores, early stopping with the best
+        weights restored, and the EMA update when ``ema_decay`` is given.
+        """
+        from skorch.helper import predefined_split
+
+        from ._net import ContextNet, make_callbacks
+
+        train_ds = EventDataset(bank, counts, y_enc, events=train_events)
+        has_valid = len(val_events) > 0
+        valid_ds = EventDataset(bank, counts, y_enc, events=val_events) if has_valid else None
+        collate = EventCollator(self.n_history, include_last=include_last)
+        net = ContextNet(
+            module=module,
+            criterion=criterion,
+            **{f"criterion__{name}": value for name, value in criterion_params.items()},
+            optimizer=torch.optim.AdamW,
+            lr=self.lr,
+            optimizer__weight_decay=self.weight_decay,
+            batch_size=self._events_per_batch(batch_counts),
+            max_epochs=self.max_epochs,
+            train_split=predefined_split(valid_ds) if has_valid else None,
+            iterator_train__shuffle=True,
+            iterator_train__collate_fn=collate,
+            iterator_valid__collate_fn=collate,
+            callbacks=make_callbacks(
+                terms,
+                patience=self.patience,
+                has_valid=has_valid,
+                decay=ema_decay,
+                extra=self.callbacks,
+            ),
+            device=self.device,
+            verbose=self.verbose,
+        )
+        net.fit(train_ds, y=None)
+        self.train_events_, self.val_events_ = train_events, val_events
+        self.module_ = net.module_
+        self.history_ = net.history
 
     # -- inference ---------------------------------------------------------------
     def _forward_all(self, module, bank: np.ndarray, counts: np.ndarray, keys, n_events_batch):
@@ -126,8 +201,30 @@ class ContextEstimatorMixin:
             module.train(was_training)
         return {key: torch.cat(vals).numpy() for key, vals in outputs.items()}
 
+    def _fit_input_scaling(self, bank: np.ndarray, counts: np.ndarray, events) -> np.ndarray:
+        """Measure the input scaling on the windows of ``events``; return ``bank`` scaled.
+
+        Only training events are passed, never the validation events split off
+        for early stopping.
+        """
+        rows = event_rows(counts, events)
+        scaling = fit_input_scaling(bank[rows], self.scaling)
+        if scaling is None:
+            n_chans = bank.shape[1]
+            scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
+        self.input_center_, self.input_scale_ = scaling.center, scaling.scale
+        return self._scale(bank)
+
+    def _scale(self, bank: np.ndarray) -> np.ndarray:
+        center = getattr(self, "input_center_", None)
+        if center is None:  # saved before input scaling existed
+            return bank
+        return InputScaling(center=center, scale=self.input_scale_).apply(bank)
+
     def _windows(self, X):
-        return to_windows(X, self.window_size_)
+        """Cut validated trials into windows and apply the fitted input scaling."""
+        bank, counts = to_windows(X, self.window_size_)
+        return self._scale(bank), counts
 
     def _predict_windows(self, X, keys) -> tuple[dict, np.ndarray]:
         """Validate ``X``, cut it once and run the fitted module on every window.
@@ -141,11 +238,15 @@ class ContextEstimatorMixin:
         return out, counts
 
     def window_trial_index(self, X) -> np.ndarray:
-        """Trial index of each window of the per-window methods (no network run)."""
+        """Trial index of each window of the per-window methods (no network run).
+
+        Returns
+        -------
+        ndarray of shape (n_windows_total,)
+        """
         X = self._validate_predict_input(X)
         lengths = [X.shape[2]] * len(X) if isinstance(X, np.ndarray) else [x.shape[1] for x in X]
-        counts = np.asarray(lengths) // self.window_size_
-        return np.repeat(np.arange(len(counts)), counts)
+        return trial_index(np.asarray(lengths) // self.window_size_)
 
     # -- saving ------------------------------------------------------------------
     def save(self, path, **kwargs):
@@ -186,6 +287,6 @@ class _PickledModule:
         self.payload = payload
 
 
-def warn_user(message: str, category=UserWarning) -> None:
+def warn_user(message: str, category=UserWarning, stacklevel: int = 3) -> None:
     """Warn, pointing at the caller of the estimator method."""
-    warnings.warn(message, category, stacklevel=3)
+    warnings.warn(message, category, stacklevel=stacklevel)

@@ -9,9 +9,11 @@ dict of loss terms, each of which is logged.
 from __future__ import annotations
 
 from skorch import NeuralNet
-from skorch.callbacks import Callback, EarlyStopping, PassthroughScoring
+from skorch.callbacks import EarlyStopping, PassthroughScoring
 
-__all__ = ["ContextNet", "EMAUpdate", "make_callbacks"]
+from .callbacks import EMAUpdate
+
+__all__ = ["ContextNet", "make_callbacks"]
 
 
 class ContextNet(NeuralNet):
@@ -35,25 +37,6 @@ class ContextNet(NeuralNet):
             if name != "loss":
                 self.history.record_batch(f"{prefix}_{name}", float(value))
         return terms["loss"]
-
-
-class EMAUpdate(Callback):
-    """Update the EMA target encoder after every optimiser step.
-
-    skorch notifies ``on_batch_end`` after ``optimizer.step()``, so each
-    training batch is followed by exactly one EMA step.
-
-    Parameters
-    ----------
-    decay : float, default=0.995
-    """
-
-    def __init__(self, decay: float = 0.995):
-        self.decay = decay
-
-    def on_batch_end(self, net, batch=None, training=None, **kwargs):  # noqa: D102
-        if training and hasattr(net.module_, "update_target"):
-            net.module_.update_target(self.decay)
 
 
 def make_callbacks(

@@ -6,20 +6,17 @@ import copy
 
 import numpy as np
 import torch
-from scipy.special import log_softmax, softmax
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded, warn_user
+from .decisions import DECISIONS, WindowDecisionMixin
 from .pretrain import TLPPretrainer
-from .validation import check_labels
+from .scaling import check_scaling
+from .validation import check_labels, to_windows
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
-
-#: How window decisions become a trial decision.
-DECISIONS = ("trial", "vote", "last")
-
 
 def _unwrap_frozen(pretrain):
     """Return ``(estimator, frozen)`` for a possibly frozen pretrainer."""
@@ -40,7 +37,7 @@ def _is_fitted(estimator) -> bool:
     return True
 
 
-class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
+class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
     """EEG-VID decoder: Stage 1 pretraining, then supervised fine-tuning.
 
     With the EEG-VID encoder (``module="eegvid"``), Stage 2 keeps the
@@ -89,6 +86,9 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
     window_size : int, optional
         One second at ``sfreq`` by default (see :class:`TLPPretrainer`).
     sfreq : float, optional
+    scaling : {"global", "channel"} or None, default="global"
+        Input standardisation fitted on the training windows (see
+        :class:`TLPPretrainer`); Volts and microvolts give the same model.
     latent_dim : int, default=128
     decoder_dropout : float, default=0.1
         Dropout of the EEG-VID decoder ``C_omega``.
@@ -108,6 +108,8 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         The fitted Stage 2 network (``TLPDecoder`` or ``WindowClassifier``).
     history_ : skorch.History
         Stage 2 history (Stage 1's is ``pretrainer_.history_``).
+    input_center_, input_scale_ : ndarray of shape (n_chans,)
+        The fitted input scaling.
     stages_ : list of str
         The stages that ran: ``["stage1", "stage2"]`` or ``["stage2"]``.
     """
@@ -131,6 +133,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         n_history: int = 4,
         window_size: int | None = None,
         sfreq: float | None = None,
+        scaling: str | None = "global",
         latent_dim: int = 128,
         decoder_dropout: float = 0.1,
         device: str = "cpu",
@@ -155,6 +158,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
         self.n_history = n_history
         self.window_size = window_size
         self.sfreq = sfreq
+        self.scaling = scaling
         self.latent_dim = latent_dim
         self.decoder_dropout = decoder_dropout
         self.device = device
@@ -175,6 +179,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
                 n_history=self.n_history,
                 window_size=self.window_size,
                 sfreq=self.sfreq,
+                scaling=self.scaling,
                 latent_dim=self.latent_dim,
                 batch_size=self.batch_size,
                 max_epochs=self.max_epochs,
@@ -220,14 +225,16 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
     def _fit(self, X, y, init_module=None):
         if self.decision not in DECISIONS:
             raise ValueError(f"decision must be one of {DECISIONS}, got {self.decision!r}.")
-        X_in = X
-        X = self._validate_fit_input(X)
+        check_scaling(self.scaling)
+        X, info = self._validate_fit_input(X)
         y = check_labels(y, len(X), min_classes=2)
         label_encoder = LabelEncoder().fit(y)
         self.classes_ = label_encoder.classes_
         y_enc = label_encoder.transform(y)
         self._check_grid()
-        bank, counts = self._windows(X)
+        raw_bank, counts = to_windows(X, self.window_size_)
+        train_events, val_events = self._split_events(len(counts), stratify=y_enc)
+        bank = self._fit_input_scaling(raw_bank, counts, train_events)
 
         pretrainer = self._make_pretrainer()
         self.stages_ = []
@@ -239,8 +246,10 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
                 )
                 pretrainer = None
             else:
-                pretrainer.fit(X_in, y)
+                # Stage 1 reuses this fit's validated windows: no second validation or cut.
+                pretrainer._fit_from_bank(raw_bank, counts, y, info)
                 self.stages_.append("stage1")
+        del raw_bank
         if pretrainer is not None:
             self._check_pretrainer(pretrainer)
         self.pretrainer_ = pretrainer
@@ -252,7 +261,7 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
             if init_module is not None:
                 # Calibration warm start: begin from a fitted decoder's weights.
                 module.load_state_dict(init_module.state_dict())
-            self._fit_stage2(module, bank, counts, y_enc)
+            self._fit_stage2(module, bank, counts, y_enc, train_events, val_events)
         self.stages_.append("stage2")
         return self
 
@@ -321,157 +330,47 @@ class EEGVIDClassifier(ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
             )
         return WindowClassifier(backbone)
 
-    def _fit_stage2(self, module, bank, counts, y_enc):
-        from skorch.helper import predefined_split
-
-        from ._net import ContextNet, make_callbacks
-        from .nn.data import EventCollator, EventDataset
+    def _fit_stage2(self, module, bank, counts, y_enc, train_events, val_events):
         from .nn.objectives import Stage2Criterion
 
-        train_events, val_events = self._split_events(len(counts), stratify=y_enc)
-        self.train_events_, self.val_events_ = train_events, val_events
-        train_ds = EventDataset(bank, counts, y_enc, events=train_events)
-        has_valid = len(val_events) > 0
-        valid_ds = EventDataset(bank, counts, y_enc, events=val_events) if has_valid else None
-        collate = EventCollator(self.n_history, include_last=True)
         terms = ["ce", "acc"]
         if self.grid_shape is not None:
             terms.append("coord")
         if self.tlp_decoder_:
             terms.append("keep")
-        net = ContextNet(
-            module=module,
-            criterion=Stage2Criterion,
-            criterion__lambda_ce=self.lambda_ce,
-            criterion__lambda_coord=self.lambda_coord,
-            criterion__lambda_keep=self.lambda_keep,
-            criterion__grid_shape=self.grid_shape,
-            optimizer=torch.optim.AdamW,
-            lr=self.lr,
-            optimizer__weight_decay=self.weight_decay,
-            batch_size=self._events_per_batch(counts[train_events]),
-            max_epochs=self.max_epochs,
-            train_split=predefined_split(valid_ds) if has_valid else None,
-            iterator_train__shuffle=True,
-            iterator_train__collate_fn=collate,
-            iterator_valid__collate_fn=collate,
-            callbacks=make_callbacks(
-                terms,
-                patience=self.patience,
-                has_valid=has_valid,
-                decay=(self.pretrainer_.ema_decay if self.pretrainer_ is not None else 0.995)
-                if self.tlp_decoder_
-                else None,
-                extra=self.callbacks,
-            ),
-            device=self.device,
-            verbose=self.verbose,
+        ema_decay = None
+        if self.tlp_decoder_:
+            ema_decay = self.pretrainer_.ema_decay if self.pretrainer_ is not None else 0.995
+        self._train_net(
+            module,
+            Stage2Criterion,
+            bank,
+            counts,
+            y_enc,
+            train_events,
+            val_events,
+            include_last=True,
+            terms=terms,
+            ema_decay=ema_decay,
+            batch_counts=counts[train_events],
+            lambda_ce=self.lambda_ce,
+            lambda_coord=self.lambda_coord,
+            lambda_keep=self.lambda_keep,
+            grid_shape=self.grid_shape,
         )
-        net.fit(train_ds, y=None)
-        self.module_ = net.module_
-        self.history_ = net.history
 
-    # -- window-level decisions ----------------------------------------------------
-    def decision_function_windows(self, X) -> np.ndarray:
-        """Logits of every 1-s window (windows in trial order).
+    def _rebuild_module(self):
+        """An unfitted Stage 2 network of the fitted shape (for :func:`skeegvid.load`)."""
+        kept = {k: self.__dict__[k] for k in ("not_transferred_",) if k in self.__dict__}
+        pre = self.pretrainer_
+        module = self._build_stage2(pre.module if pre is not None else self.module, pre)
+        self.__dict__.update(kept)  # the builder recomputes it; keep the saved value
+        return module
 
-        Returns
-        -------
-        ndarray of shape (n_windows_total, n_classes)
-        """
-        return self._predict_windows(X, ["logits"])[0]["logits"].astype(np.float64)
-
-    def predict_proba_windows(self, X) -> np.ndarray:
-        """Class probabilities of every window (the study's level)."""
-        return softmax(self.decision_function_windows(X), axis=1)
-
-    def predict_windows(self, X) -> np.ndarray:
-        """Predicted label of every window."""
-        scores = self.decision_function_windows(X)  # raises NotFittedError before classes_
-        return self.classes_[scores.argmax(axis=1)]
-
-    # -- trial-level decisions -------------------------------------------------------
-    def _trial_scores(self, X) -> np.ndarray:
+    # -- decisions -------------------------------------------------------------------
+    def _window_scores(self, X) -> tuple[np.ndarray, np.ndarray]:
         out, counts = self._predict_windows(X, ["logits"])
-        logp = log_softmax(out["logits"].astype(np.float64), axis=1)
-        index = np.repeat(np.arange(len(counts)), counts)
-        if self.decision == "last":
-            return logp[np.cumsum(counts) - 1]
-        if self.decision == "vote":
-            votes = np.zeros((len(counts), logp.shape[1]))
-            np.add.at(votes, (index, logp.argmax(1)), 1.0)
-            return votes / counts[:, None]
-        sums = np.zeros((len(counts), logp.shape[1]))
-        np.add.at(sums, index, logp)
-        return sums / counts[:, None]
-
-    def decision_function(self, X) -> np.ndarray:
-        """Trial scores from the window decisions, as set by ``decision``.
-
-        ``"trial"``: the mean over the trial's windows of the log-probabilities;
-        ``"vote"``: the fraction of windows voting for each class;
-        ``"last"``: the log-probabilities of the trial's last window.
-
-        Returns
-        -------
-        ndarray of shape (n_trials, n_classes), or (n_trials,) with two classes
-            As in scikit-learn, a binary problem gives one score per trial,
-            positive for ``classes_[1]`` (the difference of the two scores).
-        """
-        scores = self._trial_scores(X)
-        if scores.shape[1] == 2:
-            return scores[:, 1] - scores[:, 0]
-        return scores
-
-    def predict_proba(self, X) -> np.ndarray:
-        """Trial class probabilities (normalised trial scores)."""
-        scores = self._trial_scores(X)
-        if self.decision == "vote":
-            return scores
-        return softmax(scores, axis=1)
-
-    def predict(self, X) -> np.ndarray:
-        """Trial labels."""
-        scores = self._trial_scores(X)  # raises NotFittedError before classes_
-        return self.classes_[np.argmax(scores, axis=1)]
-
-    # -- scores ----------------------------------------------------------------------
-    def _encode_true(self, y, n: int) -> np.ndarray:
-        y = np.asarray(y)
-        if len(y) != n:
-            raise ValueError(f"X has {n} trials but y has {len(y)} labels.")
-        unseen = np.setdiff1d(np.unique(y), self.classes_)
-        if len(unseen):
-            raise ValueError(
-                f"y holds labels not seen in fit: {unseen[:5].tolist()}; known classes are "
-                f"{self.classes_.tolist()[:10]}."
-            )
-        return np.searchsorted(self.classes_, y)
-
-    def score(self, X, y, sample_weight=None) -> float:
-        """Trial accuracy."""
-        pred = self._trial_scores(X).argmax(1)
-        true = self._encode_true(y, len(pred))
-        return float(np.average(pred == true, weights=sample_weight))
-
-    def score_windows(self, X, y) -> float:
-        """Window accuracy (each window carries its trial's label; SPEC §9)."""
-        return self.top_k_score(X, y, k=1, level="window")
-
-    def top_k_score(self, X, y, k: int = 5, level: str = "window") -> float:
-        """Top-k accuracy at window or trial level (Top-1/Top-5 for 48 cells)."""
-        if level == "window":
-            out, counts = self._predict_windows(X, ["logits"])
-            scores = out["logits"]
-            true = np.repeat(self._encode_true(y, len(counts)), counts)
-        elif level == "trial":
-            scores = self._trial_scores(X)
-            true = self._encode_true(y, len(scores))
-        else:
-            raise ValueError(f"level must be 'window' or 'trial', got {level!r}.")
-        k = min(int(k), scores.shape[1])
-        top = np.argsort(-scores, axis=1)[:, :k]
-        return float(np.mean(np.any(top == true[:, None], axis=1)))
+        return out["logits"], counts
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

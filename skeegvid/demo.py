@@ -6,6 +6,12 @@ split, harder than within-day). The demo prints window-level Top-1/Top-5
 and trial accuracy next to chance, then the candidate-constrained 4-object
 selection accuracy (SPEC §8) on simulated tabletop scenes, and writes a
 JSON of the numbers and two figures.
+
+It prints one progress line per epoch (elapsed time and an estimate of the
+time left), runs torch on ``threads`` threads (1 by default: reproducible
+numbers and no oversubscription of a busy machine) and, with
+:meth:`DemoConfig.smoke_test`, shrinks to under a minute on 2 CPU cores while
+still running every step.
 """
 
 from __future__ import annotations
@@ -17,12 +23,20 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DemoConfig", "run_demo"]
+__all__ = ["SMOKE", "DemoConfig", "format_table", "run_demo"]
+
+#: What :meth:`DemoConfig.smoke_test` changes: fewer days, trials and epochs.
+SMOKE: dict = dict(n_days=2, n_trials_per_day=48, max_epochs=4, patience=4)
 
 
 @dataclass
 class DemoConfig:
-    """Size and training budget of the demo (defaults: about 1.5 min on 2 CPU cores)."""
+    """Size and training budget of the demo (defaults: about 4 min on 2 CPU cores).
+
+    ``threads`` is the number of torch threads during the demo (restored
+    afterwards); ``None`` keeps torch's setting. ``verbose``: 0 prints
+    nothing, 1 progress lines, 2 also skorch's epoch tables.
+    """
 
     n_days: int = 3
     n_trials_per_day: int = 96
@@ -38,8 +52,25 @@ class DemoConfig:
     lr_stage2: float = 3e-4
     seed: int = 0
     device: str = "cpu"
+    threads: int | None = 1
     out: str = "skeegvid-demo"
     verbose: int = 1
+    smoke: bool = False
+
+    @classmethod
+    def smoke_test(cls, **overrides) -> DemoConfig:
+        """The demo at smoke size (:data:`SMOKE`): every step, under a minute on 2 cores.
+
+        Parameters
+        ----------
+        **overrides
+            Fields to set on top of the smoke settings.
+
+        Returns
+        -------
+        DemoConfig
+        """
+        return cls(**{**SMOKE, "smoke": True, **overrides})
 
 
 def _log(message: str, verbose: int) -> None:
@@ -58,10 +89,18 @@ def _split_days(sim):
     return (take(sim.X, train), sim.y[train]), (take(sim.X, test), sim.y[test]), int(test_day)
 
 
-def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, pretrain: bool):
-    from sklearn.pipeline import Pipeline
+def _progress(cfg: DemoConfig, name: str, keys) -> list:
+    """The progress callback of one stage, or none when quiet."""
+    if not cfg.verbose:
+        return []
+    from .progress import EpochProgress
 
+    return [EpochProgress(name, keys=keys)]
+
+
+def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, name: str, pretrain: bool):
     from .classifier import EEGVIDClassifier
+    from .pipeline import WindowPipeline
     from .preprocessing import make_preprocessing
     from .pretrain import TLPPretrainer
 
@@ -75,11 +114,25 @@ def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, pretrain: bool):
         verbose=max(cfg.verbose - 1, 0),
         module_kwargs=cfg.encoder,
     )
-    stage1 = TLPPretrainer("eegvid", lr=cfg.lr_stage1, **common) if pretrain else False
-    clf = EEGVIDClassifier(
-        "eegvid", pretrain=stage1, grid_shape=grid_shape, lr=cfg.lr_stage2, **common
+    stage1 = (
+        TLPPretrainer(
+            "eegvid",
+            lr=cfg.lr_stage1,
+            callbacks=_progress(cfg, f"[{name}] Stage 1", ("train_loss", "valid_loss")),
+            **common,
+        )
+        if pretrain
+        else False
     )
-    return Pipeline([("preprocessing", make_preprocessing(sfreq)), ("eegvid", clf)])
+    clf = EEGVIDClassifier(
+        "eegvid",
+        pretrain=stage1,
+        grid_shape=grid_shape,
+        lr=cfg.lr_stage2,
+        callbacks=_progress(cfg, f"[{name}] Stage 2", ("train_loss", "valid_loss", "valid_acc")),
+        **common,
+    )
+    return WindowPipeline([("preprocessing", make_preprocessing(sfreq)), ("eegvid", clf)])
 
 
 def _selection(cfg: DemoConfig, decoder, X_test, y_test, grid_shape):
@@ -124,39 +177,55 @@ def _selection(cfg: DemoConfig, decoder, X_test, y_test, grid_shape):
 
 
 def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import PercentFormatter
 
     from .plot_selection import plot_selection
     from .plotting import plot_grid_posterior, plot_history
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    n_cells = grid_shape[0] * grid_shape[1]
+    fig = Figure(figsize=(12, 8.5), layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
     stage1 = fitted["EEG-VID"][-1].pretrainer_.history_
     plot_history({"Stage 1": stage1}, ax=axes[0])
     axes[0].set_title("EEG-VID Stage 1 (latent prediction)")
+    stage2 = {name: pipe[-1].history_ for name, pipe in fitted.items()}
     plot_history(
-        {name: pipe[-1].history_ for name, pipe in fitted.items()},
+        stage2,
         keys=("train_ce", "valid_ce"),
         ax=axes[1],
+        chance=float(np.log(n_cells)),
+        chance_label=f"chance: ln {n_cells} = {np.log(n_cells):.2f}",
+        ylabel="cross-entropy",
     )
-    axes[1].set_title("Stage 2 cross-entropy")
+    axes[1].set_title("Stage 2 cross-entropy (lower is better)")
+    plot_history(
+        stage2,
+        keys=("valid_acc",),
+        ax=axes[2],
+        chance=1 / n_cells,
+        chance_label=f"chance: 1/{n_cells} = {100 / n_cells:.1f} %",
+        ylabel="window accuracy",
+    )
+    axes[2].set_title("Stage 2 validation accuracy (1-s windows)")
+    axes[2].yaxis.set_major_formatter(PercentFormatter(1.0))
+    axes[2].set_ylim(bottom=0)
     pipe = fitted["EEG-VID"]
-    first = X_test[:1] if not isinstance(X_test, list) else X_test[:1]
-    posterior = pipe.predict_proba(first)[0]
+    posterior = pipe.predict_proba(X_test[:1])[0]
     plot_grid_posterior(
-        posterior, grid_shape, true=int(y_test[0]), ax=axes[2], title="Posterior, test trial 0"
+        posterior,
+        grid_shape,
+        true=int(y_test[0]),
+        ax=axes[3],
+        title="EEG-VID posterior, test trial 0",
     )
-    fig.tight_layout()
     fig.savefig(out / "demo.png", dpi=110)
-    plt.close(fig)
     chosen = int(np.argmax([posterior[c] for c in cands]))
     true = np.flatnonzero(np.asarray(cands) == int(y_test[0]))
     fig = plot_selection(
         scene.image, posterior, cands, chosen, grid_shape, true=int(true[0]) if len(true) else None
     )
-    fig.savefig(out / "selection.png", dpi=110)
+    fig.savefig(out / "selection.png", dpi=110, bbox_inches="tight")
 
 
 def run_demo(cfg: DemoConfig | None = None) -> dict:
@@ -165,18 +234,48 @@ def run_demo(cfg: DemoConfig | None = None) -> dict:
     Parameters
     ----------
     cfg : DemoConfig, optional
+        Defaults to ``DemoConfig()``; ``DemoConfig.smoke_test()`` for the
+        smoke size.
 
     Returns
     -------
     dict
         The numbers written to ``<out>/results.json``.
     """
-    from .datasets import simulate_vig48
+    from ._runtime import TorchThreads
 
     cfg = cfg or DemoConfig()
+    with TorchThreads(cfg.threads) as threads:
+        n = threads.n_threads_
+        if cfg.threads is None:
+            note = (
+                f"Using torch's current setting of {n} thread{'s' * (n != 1)}; more threads than "
+                "free cores slow a busy machine down, and the numbers depend on the setting "
+                "(--threads 1, the default, reproduces the README)."
+            )
+        elif n == 1:
+            note = (
+                "Using 1 torch thread (the default: reproducible numbers, no oversubscription); "
+                "change with --threads N (DemoConfig.threads)."
+            )
+        else:
+            note = f"Using {n} torch threads (--threads N, DemoConfig.threads; the default is 1)."
+        _log(note, cfg.verbose)
+        return _run(cfg, threads.n_threads_)
+
+
+def _run(cfg: DemoConfig, n_threads: int) -> dict:
+    from .datasets import simulate_vig48
+
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    if cfg.smoke:
+        _log(
+            "Smoke size: a check that every step runs, not a measurement "
+            "(drop --smoke for the README's numbers).",
+            cfg.verbose,
+        )
     sim = simulate_vig48(
         n_days=cfg.n_days,
         n_trials_per_day=cfg.n_trials_per_day,
@@ -193,7 +292,7 @@ def run_demo(cfg: DemoConfig | None = None) -> dict:
         f"test on day {test_day} ({len(y_te)} cues).",
         cfg.verbose,
     )
-    results: dict = {"config": asdict(cfg), "models": {}}
+    results: dict = {"config": asdict(cfg), "torch_threads": n_threads, "models": {}}
     fitted = {}
     for name, pretrain in [("EEG-VID w/o Stage 1", False), ("EEG-VID", True)]:
         t0 = time.perf_counter()
@@ -201,14 +300,13 @@ def run_demo(cfg: DemoConfig | None = None) -> dict:
             f"[{name}] training ({'Stage 1 + Stage 2' if pretrain else 'Stage 2 only'}) ...",
             cfg.verbose,
         )
-        pipe = _make_pipeline(cfg, sim.sfreq, grid_shape, pretrain).fit(X_tr, y_tr)
+        pipe = _make_pipeline(cfg, sim.sfreq, grid_shape, name, pretrain).fit(X_tr, y_tr)
         clf = pipe[-1]
-        X_te_t = pipe[:-1].transform(X_te)
         metrics = {
-            "top1_window": clf.top_k_score(X_te_t, y_te, k=1, level="window"),
-            "top5_window": clf.top_k_score(X_te_t, y_te, k=5, level="window"),
-            "top1_trial": clf.top_k_score(X_te_t, y_te, k=1, level="trial"),
-            "top5_trial": clf.top_k_score(X_te_t, y_te, k=5, level="trial"),
+            "top1_window": pipe.top_k_score(X_te, y_te, k=1, level="window"),
+            "top5_window": pipe.top_k_score(X_te, y_te, k=5, level="window"),
+            "top1_trial": pipe.top_k_score(X_te, y_te, k=1, level="trial"),
+            "top5_trial": pipe.top_k_score(X_te, y_te, k=5, level="trial"),
             "fit_seconds": time.perf_counter() - t0,
             "stage1_epochs": len(clf.pretrainer_.history_) if clf.pretrainer_ is not None else 0,
             "stage2_epochs": len(clf.history_),
@@ -218,6 +316,7 @@ def run_demo(cfg: DemoConfig | None = None) -> dict:
         fitted[name] = pipe
     results["chance"] = {"top1": 1 / n_cells, "top5": 5 / n_cells}
 
+    _log("Candidate selection on simulated scenes and figures ...", cfg.verbose)
     decoder = fitted["EEG-VID"]
     X_te_t = decoder[:-1].transform(X_te)
     selection, scenes, cands = _selection(cfg, decoder[-1], X_te_t, y_te, grid_shape)
@@ -229,7 +328,8 @@ def run_demo(cfg: DemoConfig | None = None) -> dict:
         print(format_table(results))
         print(
             f"Wrote {out / 'results.json'}, {out / 'demo.png'} and {out / 'selection.png'} "
-            f"in {results['seconds']:.0f} s."
+            f"in {results['seconds']:.0f} s.",
+            flush=True,
         )
     return results
 

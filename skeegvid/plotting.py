@@ -1,4 +1,9 @@
-"""Figures: training curves and grid posteriors (matplotlib, no display needed)."""
+"""Figures: training curves and grid posteriors.
+
+Built on :class:`matplotlib.figure.Figure` directly: nothing here imports
+pyplot or changes the matplotlib backend of the calling process, so the
+functions work in scripts, notebooks and on headless machines alike.
+"""
 
 from __future__ import annotations
 
@@ -7,20 +12,22 @@ import numpy as np
 __all__ = ["plot_grid_posterior", "plot_history"]
 
 
-def _pyplot():
-    import matplotlib
+def _new_axes(figsize):
+    from matplotlib.figure import Figure
 
-    if matplotlib.get_backend().lower() not in {"agg", "pdf", "svg", "ps"}:
-        try:
-            matplotlib.use("Agg")
-        except Exception:  # pragma: no cover - a backend is already active
-            pass
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.add_subplot()
 
 
-def plot_history(histories: dict, keys=("train_loss", "valid_loss"), ax=None):
+def plot_history(
+    histories: dict,
+    keys=("train_loss", "valid_loss"),
+    ax=None,
+    *,
+    chance: float | None = None,
+    chance_label: str = "chance",
+    ylabel: str = "loss",
+):
     """Plot per-epoch curves of one or more skorch histories.
 
     Parameters
@@ -28,16 +35,23 @@ def plot_history(histories: dict, keys=("train_loss", "valid_loss"), ax=None):
     histories : dict
         Label -> ``skorch.History`` (e.g. ``{"Stage 1": ..., "Stage 2": ...}``).
     keys : sequence of str
-        History columns to draw.
+        History columns to draw (missing ones are skipped).
     ax : matplotlib Axes, optional
+        Axes to draw into; a new Figure is made when omitted.
+    chance : float, optional
+        Draw a dashed horizontal line at this value (e.g. ``ln K`` for a
+        cross-entropy, ``1 / K`` for an accuracy over ``K`` classes).
+    chance_label : str, default="chance"
+        Legend entry of the chance line.
+    ylabel : str, default="loss"
+        Label of the y axis.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    plt = _pyplot()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 4))
+        fig, ax = _new_axes((6, 4))
     else:
         fig = ax.figure
     for label, history in histories.items():
@@ -47,9 +61,15 @@ def plot_history(histories: dict, keys=("train_loss", "valid_loss"), ax=None):
             except KeyError:
                 continue
             ax.plot(np.arange(1, len(values) + 1), values, label=f"{label}: {key}")
+    if chance is not None:
+        ax.axhline(float(chance), color="0.35", ls="--", lw=1.2, label=chance_label)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("epoch")
-    ax.set_ylabel("loss")
-    ax.legend(fontsize=7)
+    ax.set_ylabel(ylabel)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return fig
 
@@ -64,13 +84,17 @@ def plot_grid_posterior(posterior, grid_shape=(6, 8), *, true=None, ax=None, tit
     true : int, optional
         The true cell, outlined.
     ax : matplotlib Axes, optional
+        Axes to draw into; a new Figure is made when omitted.
     title : str, optional
 
     Returns
     -------
     matplotlib.figure.Figure
+        The star marks the predicted cell (the argmax), the red box the true
+        cell; a legend names both.
     """
-    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
     n_rows, n_cols = grid_shape
     posterior = np.asarray(posterior, dtype=float)
     if posterior.shape != (n_rows * n_cols,):
@@ -79,16 +103,36 @@ def plot_grid_posterior(posterior, grid_shape=(6, 8), *, true=None, ax=None, tit
             f"got shape {posterior.shape}."
         )
     if ax is None:
-        fig, ax = plt.subplots(figsize=(5, 4))
+        fig, ax = _new_axes((5.5, 4.5))
     else:
         fig = ax.figure
     image = ax.imshow(posterior.reshape(n_rows, n_cols), cmap="viridis")
     fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="p(cell)")
+    best = int(np.argmax(posterior))
+    ax.plot(
+        best % n_cols,
+        best // n_cols,
+        marker="*",
+        color="white",
+        mec="black",
+        mew=0.8,
+        ms=14,
+        ls="none",
+        label="predicted cell (argmax)",
+    )
     if true is not None:
         row, col = divmod(int(true), n_cols)
-        ax.add_patch(plt.Rectangle((col - 0.5, row - 0.5), 1, 1, fill=False, ec="red", lw=2))
-    best = int(np.argmax(posterior))
-    ax.plot(best % n_cols, best // n_cols, "w*", ms=12)
+        ax.add_patch(
+            Rectangle((col - 0.5, row - 0.5), 1, 1, fill=False, ec="red", lw=2.5, label="true cell")
+        )
+    ax.legend(
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.16),
+        ncol=2,
+        fontsize=8,
+        frameon=False,
+        handlelength=1.2,
+    )
     ax.set_xticks(range(n_cols))
     ax.set_yticks(range(n_rows))
     ax.set_xlabel("column")

@@ -9,7 +9,8 @@ from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
-from .validation import check_labels
+from .scaling import check_scaling
+from .validation import check_labels, to_windows
 
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 
@@ -46,7 +47,17 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         sampling rate is known (``mne.Epochs`` input or the ``sfreq``
         parameter), else 250 samples (1 s at BCI IV's 250 Hz).
     sfreq : float, optional
-        Sampling rate of array input (Epochs carry their own).
+        Sampling rate of array input (Epochs carry their own). Without it (and
+        without ``window_size``) windows are 250 samples and a warning says so.
+    scaling : {"global", "channel"} or None, default="global"
+        Input standardisation inside the estimator: ``"global"`` subtracts each
+        channel's mean and divides by one standard deviation pooled over the
+        channels (a change of units that keeps their relative amplitudes);
+        ``"channel"`` divides each channel by its own. Both are measured in
+        ``fit`` on the training windows only (not the validation events) and
+        applied unchanged at predict time, so Volts (``mne.Epochs``) and
+        microvolts give the same model. ``None`` feeds the data as is (and
+        warns when its amplitudes look like Volts).
     latent_dim : int, default=128
         Width ``d`` of the latent states.
     predictor : {"rope", "lstm", "gru", "transformer"}, default="rope"
@@ -94,6 +105,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     classes_ : ndarray
         Labels seen in ``fit`` (empty when ``y`` is None).
     n_chans_, window_size_, sfreq_ : int, int, float or None
+    input_center_, input_scale_ : ndarray of shape (n_chans,)
+        The fitted input scaling (zeros and ones with ``scaling=None``).
     backbone_class_ : type
         The resolved backbone class.
 
@@ -113,6 +126,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         n_history: int = 4,
         window_size: int | None = None,
         sfreq: float | None = None,
+        scaling: str | None = "global",
         latent_dim: int = 128,
         predictor: str = "rope",
         lambda_latent: float = 1.0,
@@ -137,6 +151,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         self.n_history = n_history
         self.window_size = window_size
         self.sfreq = sfreq
+        self.scaling = scaling
         self.latent_dim = latent_dim
         self.predictor = predictor
         self.lambda_latent = lambda_latent
@@ -235,15 +250,31 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         -------
         self : TLPPretrainer
         """
-        from skorch.helper import predefined_split
+        self._check_params()
+        X, info = self._validate_fit_input(X)
+        bank, counts = to_windows(X, self.window_size_)
+        return self._fit_windows(bank, counts, y)
 
-        from ._net import ContextNet, make_callbacks
-        from .nn.data import EventCollator, EventDataset
+    def _fit_from_bank(self, bank: np.ndarray, counts: np.ndarray, y, info) -> TLPPretrainer:
+        """Fit on windows another estimator already validated and cut (no second pass).
+
+        ``bank`` holds the unscaled windows of trials described by ``info``
+        (:class:`~skeegvid.validation.TrialInfo`), cut at ``bank.shape[2]``
+        samples; this pretrainer fits its own input scaling and split on them.
+        """
+        self._check_params()
+        self._adopt_input_info(info)
+        if self.window_size_ != bank.shape[2]:
+            raise ValueError(
+                f"The pretrainer cuts {self.window_size_}-sample windows, but the classifier "
+                f"cut {bank.shape[2]}-sample windows; give both the same window_size / sfreq."
+            )
+        return self._fit_windows(bank, counts, y)
+
+    def _fit_windows(self, bank: np.ndarray, counts: np.ndarray, y) -> TLPPretrainer:
         from .nn.objectives import Stage1Criterion
 
-        self._check_params()
-        X = self._validate_fit_input(X)
-        n_trials = len(X)
+        n_trials = len(counts)
         if y is None:
             if self.lambda_cls:
                 raise ValueError(
@@ -259,7 +290,6 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
             self.classes_ = encoder.classes_
             y_enc = encoder.transform(y)
             n_outputs = len(self.classes_)
-        bank, counts = self._windows(X)
         if counts.max() < 2:
             raise ValueError(
                 f"Stage 1 needs trials of at least 2 windows (a history and its next window); "
@@ -267,48 +297,37 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 "Use longer trials or a smaller window_size."
             )
         train_events, val_events = self._split_events(n_trials, stratify=y_enc)
+        bank = self._fit_input_scaling(bank, counts, train_events)
         # Events of one window give no Stage 1 sample: leave them out.
         train_events = train_events[counts[train_events] >= 2]
         val_events = val_events[counts[val_events] >= 2]
-        self.train_events_, self.val_events_ = train_events, val_events
-        train_ds = EventDataset(bank, counts, y_enc, events=train_events)
-        has_valid = len(val_events) > 0
-        valid_ds = EventDataset(bank, counts, y_enc, events=val_events) if has_valid else None
-        collate = EventCollator(self.n_history, include_last=False)
         with seeded(self.random_state):
             module = self.build_module(n_outputs)
-            net = ContextNet(
-                module=module,
-                criterion=Stage1Criterion,
-                criterion__lambda_latent=self.lambda_latent,
-                criterion__lambda_cos=self.lambda_cos,
-                criterion__lambda_cls=self.lambda_cls,
-                optimizer=torch.optim.AdamW,
-                lr=self.lr,
-                optimizer__weight_decay=self.weight_decay,
-                batch_size=self._events_per_batch(counts[train_events] - 1),
-                max_epochs=self.max_epochs,
-                train_split=predefined_split(valid_ds) if has_valid else None,
-                iterator_train__shuffle=True,
-                iterator_train__collate_fn=collate,
-                iterator_valid__collate_fn=collate,
-                callbacks=make_callbacks(
-                    STAGE1_TERMS if n_outputs else STAGE1_TERMS[:2],
-                    patience=self.patience,
-                    has_valid=has_valid,
-                    decay=self.ema_decay,
-                    extra=self.callbacks,
-                ),
-                device=self.device,
-                verbose=self.verbose,
+            self._train_net(
+                module,
+                Stage1Criterion,
+                bank,
+                counts,
+                y_enc,
+                train_events,
+                val_events,
+                include_last=False,
+                terms=STAGE1_TERMS if n_outputs else STAGE1_TERMS[:2],
+                ema_decay=self.ema_decay,
+                batch_counts=counts[train_events] - 1,
+                lambda_latent=self.lambda_latent,
+                lambda_cos=self.lambda_cos,
+                lambda_cls=self.lambda_cls,
             )
-            net.fit(train_ds, y=None)
-        self.module_ = net.module_
-        self.history_ = net.history
         self.n_outputs_ = n_outputs
         return self
 
+    def _rebuild_module(self):
+        """An unfitted network of the fitted shape (for :func:`skeegvid.load`)."""
+        return self.build_module(self.n_outputs_)
+
     def _check_params(self):
+        check_scaling(self.scaling)
         if int(self.n_history) < 1:
             raise ValueError(f"n_history must be >= 1, got {self.n_history}.")
         if not 0 <= float(self.ema_decay) <= 1:

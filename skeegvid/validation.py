@@ -1,34 +1,61 @@
-"""Input checks shared by the estimators.
+"""Input checks shared by the estimators and the preprocessing steps.
 
-Every check raises early, with a message that says what is wrong with the
-user's input, so that nothing fails later with an obscure error from deep
-inside torch or braindecode.
+:func:`check_trials` is the one validator of EEG trials. Every check raises
+early, with a message that says what is wrong with the user's input, so that
+nothing fails later with an obscure error from deep inside torch or braindecode.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import DTypeLike
+
+from .windows import to_windows  # noqa: F401  (re-exported: its old home)
 
 __all__ = [
     "TrialInfo",
     "check_grid_shape",
     "check_labels",
     "check_trials",
+    "check_window_length",
     "to_windows",
 ]
 
 
 @dataclass
 class TrialInfo:
-    """What an estimator learns about its input at ``fit`` time."""
+    """What :func:`check_trials` learns about its input.
+
+    Attributes
+    ----------
+    n_chans : int
+        Number of channels (the same in every trial).
+    sfreq : float or None
+        Sampling frequency in Hz, read from an :class:`mne.Epochs` input; None otherwise.
+    ch_names : list of str or None
+        Channel names of an :class:`mne.Epochs` input; None otherwise.
+    n_times : list of int
+        Number of samples of each trial.
+    container : {"array", "list", "object", "epochs"}
+        What the trials came in: a numeric array, a list (or tuple) of trials, a 1-D
+        object array of trials (only accepted with ``keep_container=True``) or an
+        :class:`mne.Epochs`.
+    epochs : mne.Epochs or None
+        The input Epochs when ``keep_container=True``, so that the caller can give
+        Epochs back (same info, events and metadata); None otherwise.
+    """
 
     n_chans: int
     sfreq: float | None = None
     ch_names: list[str] | None = None
     n_times: list[int] = field(default_factory=list)
+    container: str = "array"
+    epochs: Any = field(default=None, repr=False, compare=False)
 
 
 def _epochs_to_array(X) -> tuple[np.ndarray, float, list[str]]:
@@ -38,26 +65,29 @@ def _epochs_to_array(X) -> tuple[np.ndarray, float, list[str]]:
 
 
 def _is_epochs(X) -> bool:
-    try:
-        from mne import BaseEpochs
-    except ImportError:  # pragma: no cover - mne is a dependency
+    # mne is only imported if the caller already did so: an Epochs cannot exist otherwise.
+    if "mne" not in sys.modules:
         return False
-    return isinstance(X, BaseEpochs)
+    import mne
+
+    return isinstance(X, mne.BaseEpochs)
 
 
-def _as_float_trial(x, index: int | None = None) -> np.ndarray:
+def _as_float_trial(
+    x, index: int | None = None, *, dtype=np.float32, allow_bool: bool = True, prefix: str = ""
+) -> np.ndarray:
     where = "" if index is None else f" (trial {index})"
     arr = np.asarray(x)
     if np.iscomplexobj(arr):
-        raise TypeError(f"EEG must be real-valued; got complex data{where}.")
+        raise TypeError(f"{prefix}EEG must be real-valued; got complex data{where}.")
     if arr.dtype == object or not (
         np.issubdtype(arr.dtype, np.floating)
         or np.issubdtype(arr.dtype, np.integer)
-        or arr.dtype == bool
+        or (allow_bool and arr.dtype == bool)
     ):
-        raise TypeError(f"EEG must be numeric; got dtype {arr.dtype}{where}.")
-    # float16 and integer input are cast: the models compute in float32.
-    return arr.astype(np.float32, copy=False)
+        raise TypeError(f"{prefix}EEG must be numeric; got non-numeric dtype {arr.dtype}{where}.")
+    # float16, integer (and bool) input are cast; never a copy when already ``dtype``.
+    return arr.astype(dtype, copy=False)
 
 
 def check_trials(
@@ -69,13 +99,24 @@ def check_trials(
     expected_chans: int | None = None,
     expected_sfreq: float | None = None,
     expected_ch_names: Sequence[str] | None = None,
+    dtype: DTypeLike = np.float32,
+    allow_bool: bool = True,
+    min_times: int = 0,
+    keep_container: bool = False,
+    estimator: str | None = None,
 ) -> tuple[list[np.ndarray] | np.ndarray, TrialInfo]:
-    """Validate trials and return them as float32.
+    """Validate trials and return them as floating-point arrays (float32 by default).
+
+    The one validator of EEG trials: the estimators call it with the defaults, the
+    preprocessing steps with ``dtype=np.float64`` and ``keep_container=True``. The
+    input is never modified, reshaped or copied when it is already of ``dtype``.
 
     Parameters
     ----------
     X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
-        Trials. A list holds variable-length trials ``(n_chans, n_times_i)``.
+        Trials. A list (or tuple) holds variable-length trials ``(n_chans, n_times_i)``.
+        An :class:`mne.Epochs` gives its ``get_data()`` (Volts), ``info["sfreq"]`` and
+        channel names.
     window_size : int, optional
         When given, every trial must hold at least one window.
     allow_nan : bool, default=False
@@ -84,32 +125,78 @@ def check_trials(
         Smallest accepted number of trials.
     expected_chans, expected_sfreq, expected_ch_names : optional
         What ``fit`` saw; a mismatch at predict time raises.
+    dtype : numpy dtype, default=np.float32
+        Floating-point type of the returned trials. Integer, float16 and (with
+        ``allow_bool``) boolean input is cast to it.
+    allow_bool : bool, default=True
+        Whether boolean input is accepted (and cast) rather than rejected as
+        non-numeric.
+    min_times : int, default=0
+        Smallest accepted number of samples per trial.
+    keep_container : bool, default=False
+        If False, a list of trials of equal length is stacked into a 3-D array. If
+        True, a list or tuple comes back as a list even when all trials have the same
+        length, a 1-D object array of 2-D trials is accepted (and comes back as a
+        list), and ``info.epochs`` holds an :class:`mne.Epochs` input, so that the
+        caller can give its result back in the container it got (``info.container``).
+    estimator : str, optional
+        Name put in front of every error message, e.g. the calling step's class name.
 
     Returns
     -------
-    X : ndarray (n_trials, n_chans, n_times) float32, or list of float32 arrays
+    X : ndarray of shape (n_trials, n_chans, n_times) or list of 2-D ndarrays
+        The trials as ``dtype``: a 3-D array, or a list of 2-D arrays for ragged
+        trials (and, with ``keep_container=True``, for any list input).
     info : TrialInfo
+        Channels, sampling frequency and channel names (Epochs only), trial lengths
+        and the input container.
+
+    Raises
+    ------
+    TypeError
+        If the trials are complex or not numeric.
+    ValueError
+        If the trials have the wrong shape, are empty, too few or too short, hold NaN
+        or inf (unless ``allow_nan``), or do not match ``expected_*``.
     """
+    prefix = f"{estimator}: " if estimator else ""
+    cast = dict(dtype=dtype, allow_bool=allow_bool, prefix=prefix)
     sfreq = None
     ch_names = None
+    epochs = None
+    container = "array"
     if _is_epochs(X):
+        container = "epochs"
+        epochs = X if keep_container else None
         X, sfreq, ch_names = _epochs_to_array(X)
-    if isinstance(X, (list, tuple)):
+    elif isinstance(X, (list, tuple)):
+        container = "list"
+    elif keep_container and isinstance(X, np.ndarray) and X.dtype == object:
+        if X.ndim != 1:
+            raise ValueError(
+                f"{prefix}an object array of trials must be 1-D (one 2-D array per trial), "
+                f"got shape {X.shape}."
+            )
+        container = "object"
+    out: list[np.ndarray] | np.ndarray
+    if container in ("list", "object"):
         if len(X) == 0:
-            raise ValueError("X is empty: got 0 trials.")
-        trials = [_as_float_trial(x, i) for i, x in enumerate(X)]
+            raise ValueError(f"{prefix}X is empty: got 0 trials.")
+        trials = [_as_float_trial(x, i, **cast) for i, x in enumerate(X)]
         for i, trial in enumerate(trials):
             if trial.ndim != 2:
                 raise ValueError(
-                    f"Each trial in a list must be 2-D (n_chans, n_times); trial {i} has "
-                    f"shape {trial.shape}."
+                    f"{prefix}Each trial in a list must be 2-D (n_chans, n_times); trial {i} "
+                    f"has shape {trial.shape}."
                 )
         chans = {t.shape[0] for t in trials}
         if len(chans) != 1:
-            raise ValueError(f"Trials differ in their number of channels: {sorted(chans)}.")
+            raise ValueError(
+                f"{prefix}Trials differ in their number of channels: {sorted(chans)}. All "
+                "trials must have the same channels."
+            )
         lengths = {t.shape[1] for t in trials}
-        out: list[np.ndarray] | np.ndarray
-        if len(lengths) == 1:
+        if len(lengths) == 1 and not keep_container:
             out = np.stack(trials)
         else:
             out = trials
@@ -117,7 +204,7 @@ def check_trials(
         n_times = [t.shape[1] for t in trials]
         n_trials = len(trials)
     else:
-        arr = _as_float_trial(X)
+        arr = _as_float_trial(X, **cast)
         if arr.ndim != 3:
             hint = (
                 " A 2-D array looks like one trial (n_chans, n_times) or flattened "
@@ -126,18 +213,25 @@ def check_trials(
                 else ""
             )
             raise ValueError(
-                f"Expected trials of shape (n_trials, n_chans, n_times); got an array with "
-                f"{arr.ndim} dimension(s) and shape {arr.shape}.{hint}"
+                f"{prefix}Expected trials of shape (n_trials, n_chans, n_times); got an array "
+                f"with {arr.ndim} dimension(s) and shape {arr.shape}.{hint}"
             )
         if arr.shape[0] == 0:
-            raise ValueError("X is empty: got 0 trials.")
+            raise ValueError(f"{prefix}X is empty: got 0 trials.")
         out = arr
         n_trials, n_chans = arr.shape[:2]
         n_times = [arr.shape[2]] * n_trials
     if n_chans == 0:
-        raise ValueError("Trials have 0 channels.")
+        raise ValueError(f"{prefix}Trials have 0 channels.")
     if n_trials < min_trials:
-        raise ValueError(f"Need at least {min_trials} trials; got {n_trials}.")
+        raise ValueError(f"{prefix}Need at least {min_trials} trials; got {n_trials}.")
+    if min_times > 0:
+        short = [i for i, n in enumerate(n_times) if n < min_times]
+        if short:
+            raise ValueError(
+                f"{prefix}Trials need at least {min_times} sample(s); trial {short[0]} has "
+                f"{n_times[short[0]]}."
+            )
     if not allow_nan:
         n_bad = (
             int(np.size(out) - np.isfinite(out).sum())
@@ -146,58 +240,92 @@ def check_trials(
         )
         if n_bad:
             raise ValueError(
-                f"X contains {n_bad} NaN or infinite value(s). Repair them first, e.g. with "
-                "skeegvid.preprocessing.make_preprocessing(sfreq) in a Pipeline."
+                f"{prefix}X contains {n_bad} NaN or infinite value(s). Repair them first, e.g. "
+                "with skeegvid.preprocessing.make_preprocessing(sfreq) in a Pipeline (its "
+                "first step, NonFiniteRepair, interpolates them)."
             )
     if window_size is not None:
-        short = [i for i, n in enumerate(n_times) if n < window_size]
-        if short:
-            raise ValueError(
-                f"{len(short)} trial(s) are shorter than one window of {window_size} samples "
-                f"(e.g. trial {short[0]} has {n_times[short[0]]} samples); use longer trials "
-                "or a smaller window_size."
-            )
+        check_window_length(n_times, n_chans, window_size, prefix=prefix)
     if expected_chans is not None and n_chans != expected_chans:
         raise ValueError(
-            f"X has {n_chans} channels, but the estimator was fitted on {expected_chans}."
+            f"{prefix}X has {n_chans} channels, but the estimator was fitted on {expected_chans}."
         )
     if expected_sfreq is not None and sfreq is not None and not np.isclose(sfreq, expected_sfreq):
         raise ValueError(
-            f"Epochs have sfreq={sfreq} Hz, but the estimator was fitted at {expected_sfreq} Hz."
+            f"{prefix}Epochs have sfreq={sfreq} Hz, but the estimator was fitted at "
+            f"{expected_sfreq} Hz."
         )
     if expected_ch_names is not None and ch_names is not None:
         if list(ch_names) != list(expected_ch_names):
             raise ValueError(
-                f"Epochs have channels {list(ch_names)}, but the estimator was fitted on "
-                f"{list(expected_ch_names)}."
+                f"{prefix}Epochs have channels {list(ch_names)}, but the estimator was fitted "
+                f"on {list(expected_ch_names)}."
             )
-    return out, TrialInfo(n_chans=n_chans, sfreq=sfreq, ch_names=ch_names, n_times=n_times)
+    info = TrialInfo(
+        n_chans=n_chans,
+        sfreq=sfreq,
+        ch_names=ch_names,
+        n_times=n_times,
+        container=container,
+        epochs=epochs,
+    )
+    return out, info
 
 
-def to_windows(X, window_size: int) -> tuple[np.ndarray, np.ndarray]:
-    """Cut validated trials into one flat bank of windows.
+def check_window_length(
+    n_times: Sequence[int], n_chans: int, window_size: int, *, prefix: str = ""
+) -> None:
+    """Raise if a trial is shorter than one window, with a hint for swapped axes.
+
+    Parameters
+    ----------
+    n_times : sequence of int
+        Samples of each trial (``TrialInfo.n_times``).
+    n_chans : int
+        Channels of the trials.
+    window_size : int
+        Samples per window.
+    prefix : str, optional
+        Put in front of the message (e.g. the estimator's name).
 
     Returns
     -------
-    windows : ndarray of shape (n_windows_total, n_chans, window_size), float32
-        Windows of all trials, trial by trial (contiguous, one copy).
-    n_windows : ndarray of shape (n_trials,)
-        Number of windows of each trial.
+    None
     """
-    from .windows import make_windows
-
-    if isinstance(X, np.ndarray):
-        win = make_windows(X, window_size)
-        n_trials, n_win = win.shape[:2]
-        bank = np.ascontiguousarray(win.reshape(n_trials * n_win, *win.shape[2:]))
-        return bank, np.full(n_trials, n_win, dtype=np.int64)
-    pieces = [make_windows(t[None], window_size)[0] for t in X]
-    counts = np.array([len(p) for p in pieces], dtype=np.int64)
-    return np.ascontiguousarray(np.concatenate(pieces)), counts
+    short = [i for i, n in enumerate(n_times) if n < window_size]
+    if not short:
+        return
+    first = n_times[short[0]]
+    hint = (
+        f" The trials have {n_chans} channels and {first} samples: are the axes "
+        "swapped? Trials must be (n_trials, n_chans, n_times); for (n_trials, "
+        "n_times, n_chans) data use X.transpose(0, 2, 1)."
+        if n_chans > first
+        else " Use longer trials or a smaller window_size."
+    )
+    raise ValueError(
+        f"{prefix}{len(short)} trial(s) are shorter than one window of {window_size} "
+        f"samples (e.g. trial {short[0]} has {first} samples).{hint}"
+    )
 
 
 def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
-    """Check labels: 1-D, one per trial, no missing values, enough classes."""
+    """Check labels: 1-D, one per trial, no missing values, enough classes.
+
+    Parameters
+    ----------
+    y : array-like of shape (n_trials,) or (n_trials, 1)
+        One label per trial.
+    n_trials : int
+        Number of trials the labels must match.
+    min_classes : int, default=2
+        Smallest accepted number of distinct labels.
+
+    Returns
+    -------
+    y : ndarray of shape (n_trials,)
+        The labels, raveled.
+    """
     if y is None:
         raise ValueError("y is required.")
     y = np.asarray(y)
@@ -216,7 +344,18 @@ def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
 
 
 def check_grid_shape(grid_shape) -> tuple[int, int]:
-    """Check an ``(n_rows, n_cols)`` grid of at least two cells; return it as ints."""
+    """Check an ``(n_rows, n_cols)`` grid of at least two cells.
+
+    Parameters
+    ----------
+    grid_shape : pair of int
+        Number of rows and columns.
+
+    Returns
+    -------
+    n_rows, n_cols : int
+        The grid shape as ints.
+    """
     try:
         n_rows, n_cols = (int(v) for v in grid_shape)
     except (TypeError, ValueError):

@@ -22,10 +22,13 @@ __all__ = [
     "Contexts",
     "cut_events",
     "event_offsets",
+    "event_rows",
     "event_train_val_split",
     "make_contexts",
     "make_windows",
     "n_windows_per_trial",
+    "to_windows",
+    "trial_index",
 ]
 
 
@@ -110,6 +113,47 @@ def event_offsets(n_windows: Sequence[int]) -> np.ndarray:
     """Global index of the first window of each event (length ``n_events + 1``)."""
     counts = _check_counts(n_windows)
     return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+
+
+def to_windows(X, window_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cut validated trials into one flat bank of windows.
+
+    Parameters
+    ----------
+    X : ndarray (n_trials, n_chans, n_times) or list of 2-D arrays
+        Trials, already validated (:func:`skeegvid.validation.check_trials`).
+    window_size : int
+
+    Returns
+    -------
+    windows : ndarray of shape (n_windows_total, n_chans, window_size), float32
+        Windows of all trials, trial by trial (contiguous, one copy).
+    n_windows : ndarray of shape (n_trials,)
+        Number of windows of each trial.
+    """
+    if isinstance(X, np.ndarray):
+        win = make_windows(X, window_size)
+        n_trials, n_win = win.shape[:2]
+        bank = np.ascontiguousarray(win.reshape(n_trials * n_win, *win.shape[2:]))
+        return bank, np.full(n_trials, n_win, dtype=np.int64)
+    pieces = [make_windows(t[None], window_size)[0] for t in X]
+    counts = np.array([len(p) for p in pieces], dtype=np.int64)
+    return np.ascontiguousarray(np.concatenate(pieces)), counts
+
+
+def trial_index(n_windows: Sequence[int]) -> np.ndarray:
+    """Trial (event) index of every window of a bank, in bank order."""
+    counts = np.asarray(n_windows, dtype=np.int64)
+    return np.repeat(np.arange(len(counts)), counts)
+
+
+def event_rows(n_windows: Sequence[int], events) -> np.ndarray:
+    """Rows of the window bank that belong to ``events`` (in the order given)."""
+    offsets = event_offsets(n_windows)
+    events = np.asarray(events, dtype=np.int64)
+    if len(events) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.concatenate([np.arange(offsets[e], offsets[e + 1]) for e in events])
 
 
 def make_contexts(

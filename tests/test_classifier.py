@@ -184,3 +184,26 @@ def test_bad_input_at_predict_time():
         clf.predict(bad)
     with pytest.raises(ValueError, match="at least 2"):
         EEGVIDClassifier("EEGNetv4", max_epochs=1, **FAST).fit(X, np.zeros(16))
+
+
+def test_a_fit_validates_and_windows_the_data_once(monkeypatch):
+    import skeegvid._base as base
+    import skeegvid.classifier as classifier
+    import skeegvid.pretrain as pretrain
+
+    calls = {"check_trials": 0, "to_windows": 0}
+
+    def counting(name, func):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return func(*args, **kwargs)
+
+        return wrapper
+
+    monkeypatch.setattr(base, "check_trials", counting("check_trials", base.check_trials))
+    windows = counting("to_windows", classifier.to_windows)
+    monkeypatch.setattr(classifier, "to_windows", windows)
+    monkeypatch.setattr(pretrain, "to_windows", windows)
+    X, y = planted_trials(n_trials=16, seed=0)
+    EEGVIDClassifier("EEGNetv4", max_epochs=1, random_state=0, **FAST).fit(X, y)
+    assert calls == {"check_trials": 1, "to_windows": 1}

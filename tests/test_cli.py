@@ -1,6 +1,10 @@
 import json
+import os
+import subprocess
+import sys
 
 import pytest
+import torch
 
 from skeegvid.cli import build_parser, main
 
@@ -13,23 +17,106 @@ def test_every_subcommand_has_help(command, capsys):
     assert "usage: skeegvid" in capsys.readouterr().out
 
 
-def test_simulate_prints_a_summary(capsys):
-    assert main(["simulate", "--days", "2", "--trials-per-day", "48"]) == 0
-    summary = json.loads(capsys.readouterr().out)
-    assert summary["n_trials"] == 96 and summary["channels"] == ["AF7", "AF8", "TP9", "TP10"]
+def _help(command, capsys) -> str:
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*command, "--help"])
+    # argparse wraps lines; compare with single spaces.
+    return " ".join(capsys.readouterr().out.split())
 
 
-def test_tiny_demo_writes_numbers_and_figures(tmp_path, capsys):
-    out = tmp_path / "demo"
-    code = main(
-        ["demo", "--days", "2", "--trials-per-day", "48", "--epochs", "1", "--out", str(out), "-q"]
+def test_help_shows_the_defaults(capsys):
+    demo = _help(["demo"], capsys)
+    for text in [
+        "--days DAYS recording days (last = test) (default: 3; with --smoke: 2)",
+        "max epochs of each stage (default: 40; with --smoke: 4)",
+        "--threads N torch threads (default: 1,",
+        "--seed SEED random seed (default: 0)",
+        "output folder (default: skeegvid-demo)",
+        "Stage 2 learning rate (default: 0.0003)",
+    ]:
+        assert text in demo, text
+    assert "(default: None)" not in demo and "(default: False)" not in demo
+    assert "cues per recording day (default: 96)" in _help(["simulate"], capsys)
+    benchmark = _help(["benchmark"], capsys)
+    assert "--dataset {bciciv2b,sim} (default: bciciv2b)" in benchmark
+    assert benchmark.count("(default:") >= 5 and "(default: None)" not in benchmark
+
+
+def test_help_does_not_import_torch(tmp_path):
+    code = (
+        "import sys\n"
+        "from skeegvid.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "assert 'torch' not in sys.modules and 'braindecode' not in sys.modules\n"
     )
+    env = dict(os.environ, MPLCONFIGDIR=str(tmp_path))
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, capture_output=True)
+
+
+def _capture_config(monkeypatch, argv):
+    import skeegvid.demo
+
+    seen = {}
+
+    def fake_run_demo(cfg):
+        seen["cfg"] = cfg
+        return {"models": {}, "chance": {"top1": 0.0, "top5": 0.0}}
+
+    monkeypatch.setattr(skeegvid.demo, "run_demo", fake_run_demo)
+    assert main(["demo", *argv, "-q"]) == 0
+    return seen["cfg"]
+
+
+def test_smoke_shrinks_and_explicit_flags_win(monkeypatch, capsys):
+    from skeegvid.demo import SMOKE, DemoConfig
+
+    full = _capture_config(monkeypatch, [])
+    assert full == DemoConfig(verbose=0)
+    assert full.threads == 1 and not full.smoke
+    smoke = _capture_config(monkeypatch, ["--smoke"])
+    assert smoke.smoke and {k: getattr(smoke, k) for k in SMOKE} == SMOKE
+    assert smoke == DemoConfig.smoke_test(verbose=0)
+    mixed = _capture_config(monkeypatch, ["--smoke", "--epochs", "7", "--threads", "0"])
+    assert mixed.max_epochs == 7 and mixed.n_days == SMOKE["n_days"]
+    assert mixed.threads is None  # 0 = leave torch's threads alone
+    capsys.readouterr()
+
+
+def test_tiny_demo_quiet_prints_only_the_table(tmp_path, capsys, monkeypatch):
+    import matplotlib
+
+    def no_backend_switch(*args, **kwargs):
+        raise AssertionError("the demo must not switch the matplotlib backend")
+
+    monkeypatch.setattr(matplotlib, "use", no_backend_switch)
+    out = tmp_path / "demo"
+    threads = torch.get_num_threads()
+    code = main(["demo", "--smoke", "--epochs", "1", "--out", str(out), "-q"])
     assert code == 0
+    assert torch.get_num_threads() == threads  # restored after the demo
     results = json.loads((out / "results.json").read_text())
     assert set(results["models"]) == {"EEG-VID w/o Stage 1", "EEG-VID"}
     assert results["models"]["EEG-VID"]["stage1_epochs"] == 1
     assert results["models"]["EEG-VID w/o Stage 1"]["stage1_epochs"] == 0
+    assert results["torch_threads"] == 1 and results["config"]["smoke"] is True
     assert 0 <= results["selection"]["window_selection_accuracy"] <= 1
     assert results["selection"]["chance"] == pytest.approx(0.25)
-    assert (out / "demo.png").stat().st_size > 0 and (out / "selection.png").stat().st_size > 0
-    assert "Top-1 window" in capsys.readouterr().out
+    for name in ("demo.png", "selection.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    printed = capsys.readouterr()
+    lines = [line for line in printed.out.splitlines() if line.strip()]
+    assert lines[0].startswith("| model (cross-day test) | Top-1 window")
+    assert not any("epoch" in line or "thread" in line for line in lines), lines
+
+
+def test_smoke_demo_shows_progress_and_threads(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--smoke", "--epochs", "2", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Using 1 torch thread (the default" in text and "--threads N" in text
+    assert "Smoke size" in text
+    for stage in ("[EEG-VID w/o Stage 1] Stage 2", "[EEG-VID] Stage 1", "[EEG-VID] Stage 2"):
+        assert f"{stage}  epoch 1/2  train " in text, stage
+        assert f"{stage}  up to 2 epochs (early stopping may end it sooner" in text, stage
+    assert " left" in text and " elapsed" in text
+    assert "| EEG-VID |" in text and "Wrote " in text

@@ -283,7 +283,7 @@ def _outputs(est, X):
     [("TLPPretrainer", RuntimeError), ("EEGVIDClassifier", KeyboardInterrupt)],
 )
 def test_interrupted_fit_resumes_to_the_same_result(data, tmp_path, kind, error):
-    from skeegvid.checkpoint import TrainingCheckpoint
+    from skeegvid.callbacks import TrainingCheckpoint
 
     X, y = data
     reference = _resumable(kind, None).fit(X, y)

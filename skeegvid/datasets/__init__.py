@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from importlib import import_module
 
+from .._runtime import install_warning_filters as _install_warning_filters
 from .simulated import VIG48_CHANNELS, simulate_vig48
+
+_install_warning_filters()  # before MOABB, MNE or wfdb are imported (skeegvid._runtime)
 
 __all__ = [
     "BCIIV2B_CHANNELS",

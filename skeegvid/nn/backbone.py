@@ -1,13 +1,13 @@
 """Any braindecode model as a Stage 1 backbone (SPEC §7, the "TLP-" variants).
 
-* :func:`resolve_backbone_class` and :func:`build_backbone` turn a name, a class
-  or an instance into a model sized for the data, with errors that say which
-  model and which input shape did not fit.
+* :func:`build_backbone` turns a name, a class or an instance (looked up by
+  :func:`~skeegvid.nn.registry.resolve_backbone_class`) into a model sized for
+  the data, with errors that say which model and which input shape did not fit.
 * :func:`attach_latent_adapter` replaces the model's classifier head
   (``final_layer``) by a :class:`LatentAdapter` so that ``backbone(x)`` returns
   the latent ``z_t`` of shape ``(batch, latent_dim)``.
-* :func:`restore_head` puts the ORIGINAL head back on the pretrained body for
-  Stage 2.
+* Stage 2 puts the pretrained body back under a fresh ORIGINAL head with
+  :func:`skeegvid.nn.tlp.load_matching_state`.
 
 braindecode is imported lazily, inside the functions that need it.
 """
@@ -15,7 +15,6 @@ braindecode is imported lazily, inside the functions that need it.
 from __future__ import annotations
 
 import copy
-import difflib
 import inspect
 import math
 import warnings
@@ -23,6 +22,8 @@ from typing import Any
 
 import torch
 from torch import nn
+
+from .registry import BACKBONE_ALIASES, resolve_backbone_class
 
 __all__ = [
     "BACKBONE_ALIASES",
@@ -32,26 +33,7 @@ __all__ = [
     "attach_latent_adapter",
     "build_backbone",
     "resolve_backbone_class",
-    "restore_head",
 ]
-
-#: Short names accepted for backbones, looked up case-insensitively (keys are
-#: lower-case), mapped to braindecode class names (or ``"EEGVIDEncoder"``).
-#: ``EEGNetv4`` is the pre-1.0 braindecode name of ``EEGNet``.
-BACKBONE_ALIASES: dict[str, str] = {
-    "eegnetv4": "EEGNet",
-    "eegnet": "EEGNet",
-    "deep4": "Deep4Net",
-    "deep4net": "Deep4Net",
-    "deepconvnet": "Deep4Net",
-    "shallow": "ShallowFBCSPNet",
-    "shallowconvnet": "ShallowFBCSPNet",
-    "shallowfbcspnet": "ShallowFBCSPNet",
-    "conformer": "EEGConformer",
-    "eegconformer": "EEGConformer",
-    "eegvid": "EEGVIDEncoder",
-    "eegvidencoder": "EEGVIDEncoder",
-}
 
 #: Signal-related constructor arguments filled in from the data.
 _SIGNAL_ARGS = ("n_chans", "n_outputs", "n_times", "sfreq", "chs_info", "input_window_seconds")
@@ -68,74 +50,6 @@ DEEP4_LENGTH_PARAMS = (
 
 # Words that mark a constructor argument as a temporal length (for error advice).
 _LENGTH_WORDS = ("length", "kernel", "pool", "stride", "window", "dilation", "patch", "depth")
-
-
-def _local_models() -> dict[str, type]:
-    from .encoder import EEGVIDEncoder
-
-    return {"EEGVIDEncoder": EEGVIDEncoder}
-
-
-def _braindecode_models() -> dict[str, type]:
-    import braindecode.models as bd_models
-
-    out = {}
-    # dir(), not __all__: some models (e.g. HybridNet) are importable but unlisted.
-    for name in dir(bd_models):
-        obj = getattr(bd_models, name, None)
-        if isinstance(obj, type) and issubclass(obj, nn.Module):
-            out[name] = obj
-    return out
-
-
-def resolve_backbone_class(module: str | type) -> type:
-    """Return the model class named by ``module``.
-
-    Parameters
-    ----------
-    module : str or type
-        An :class:`torch.nn.Module` subclass (returned as is), an alias of
-        :data:`BACKBONE_ALIASES`, or the name of a braindecode model class
-        (``braindecode.models.<name>``; case-insensitive).
-
-    Returns
-    -------
-    cls : type
-        The model class.
-
-    Raises
-    ------
-    ValueError
-        If the name matches no model; the message lists close matches.
-    TypeError
-        If ``module`` is neither a string nor an ``nn.Module`` subclass.
-    """
-    if isinstance(module, type):
-        if not issubclass(module, nn.Module):
-            raise TypeError(f"Backbone class {module!r} is not a torch.nn.Module subclass.")
-        return module
-    if not isinstance(module, str):
-        raise TypeError(
-            "module must be a model name, an nn.Module subclass or an nn.Module instance; "
-            f"got {type(module).__name__}."
-        )
-    key = module.strip()
-    name = BACKBONE_ALIASES.get(key.lower(), key)
-    registry = {**_braindecode_models(), **_local_models()}
-    if name in registry:
-        return registry[name]
-    by_lower = {n.lower(): n for n in registry}
-    if name.lower() in by_lower:
-        return registry[by_lower[name.lower()]]
-    # Suggest from real names and aliases alike, compared case-insensitively.
-    choices = {**by_lower, **{a: BACKBONE_ALIASES[a] for a in BACKBONE_ALIASES}}
-    close = difflib.get_close_matches(key.lower(), list(choices), n=5, cutoff=0.5)
-    suggestions = list(dict.fromkeys(choices[c] if c in by_lower else c for c in close))
-    hint = f" Did you mean: {', '.join(suggestions)}?" if suggestions else ""
-    raise ValueError(
-        f"Unknown backbone {module!r}.{hint} Use an alias ({', '.join(sorted(BACKBONE_ALIASES))}), "
-        "a braindecode.models class name, an nn.Module subclass or an instance."
-    )
 
 
 def _deep4_min_n_times(filter_lengths: tuple[int, int, int, int], pool: int, stride: int) -> int:
@@ -466,7 +380,7 @@ def attach_latent_adapter(
     adapted : nn.Module
         A copy of ``backbone`` with the latent adapter as ``final_layer``.
     original_head : nn.Module
-        The original ``final_layer`` (a copy, for :func:`restore_head`).
+        The original ``final_layer`` (a copy).
 
     Raises
     ------
@@ -519,27 +433,3 @@ def attach_latent_adapter(
             f"(2, {latent_dim}); its forward transforms the head's output further."
         )
     return adapted, original_head
-
-
-def restore_head(adapted_backbone: nn.Module, original_head: nn.Module) -> nn.Module:
-    """Put the original classifier head back on a (pretrained) adapted backbone.
-
-    Used for Stage 2 of the "TLP-" variants (SPEC §7): the body keeps the
-    weights learnt in Stage 1, the head is the original supervised decoder.
-
-    Parameters
-    ----------
-    adapted_backbone : nn.Module
-        Output of :func:`attach_latent_adapter` (possibly trained since).
-    original_head : nn.Module
-        The head returned by :func:`attach_latent_adapter`.
-
-    Returns
-    -------
-    model : nn.Module
-        A deep copy of ``adapted_backbone`` whose ``final_layer`` is a deep copy
-        of ``original_head``; neither argument is modified.
-    """
-    model = _deepcopy(adapted_backbone)
-    model.final_layer = _deepcopy(original_head)
-    return model

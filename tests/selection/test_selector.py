@@ -1,4 +1,4 @@
-"""Tests of candidate-constrained target selection (SPEC §8)."""
+"""Tests of candidate-constrained target selection, :mod:`skeegvid.selection.selector` (SPEC §8)."""
 
 from __future__ import annotations
 
@@ -9,13 +9,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 
 from skeegvid.datasets.scenes import simulate_scene
-from skeegvid.selection import (
-    CandidateSelector,
-    ClassicalSegmenter,
-    SAMSegmenter,
-    cell_index_map,
-    masks_to_cells,
-)
+from skeegvid.selection import CandidateSelector, ClassicalSegmenter, masks_to_cells
 
 N_CELLS = 48
 
@@ -52,55 +46,6 @@ class PlantedDecoder(TrialOnlyDecoder):
 
 def random_candidates(rng, n_trials, n_objects=4, n_cells=N_CELLS):
     return [rng.choice(n_cells, size=n_objects, replace=False) for _ in range(n_trials)]
-
-
-# ---------------------------------------------------------------- masks_to_cells
-def test_masks_to_cells_straddling_object_majority_wins():
-    # 60x80 image on a 6x8 grid: 10x10-pixel cells.
-    masks = np.zeros((2, 60, 80), dtype=bool)
-    masks[0, 12:18, 6:14] = True  # cols 6-9 in cell 8 (24 px), cols 10-13 in cell 9 (24 px) ...
-    masks[0, 12:18, 14:16] = True  # ... plus 12 more in cell 9: cell 9 wins
-    masks[1, 55:60, 75:80] = True  # last cell
-    masks[1, 45:47, 70:72] = True  # 4 px in cell 39, minority
-    assert masks_to_cells(masks).tolist() == [9, 47]
-
-
-def test_masks_to_cells_tie_is_lowest_cell():
-    masks = np.zeros((2, 60, 80), dtype=bool)
-    masks[0, 8:12, 8:12] = True  # 4 px in each of cells 0, 1, 8, 9
-    masks[1, 25:35, 55:65] = True  # 25 px in each of cells 21, 22, 29, 30
-    assert masks_to_cells(masks).tolist() == [0, 21]
-    # Permuting nothing else, the answer does not depend on object order.
-    assert masks_to_cells(masks[::-1]).tolist() == [21, 0]
-
-
-def test_masks_to_cells_non_divisible_image():
-    # 7x10 image on a 6x8 grid: pixel (r, c) -> row floor(6r/7), col floor(8c/10).
-    cmap = cell_index_map((7, 10), (6, 8))
-    rows = (np.arange(7) * 6) // 7
-    cols = (np.arange(10) * 8) // 10
-    expected = rows[:, None] * 8 + cols[None, :]
-    np.testing.assert_array_equal(cmap, expected)
-    assert set(np.unique(cmap)) == set(range(48))  # every cell gets pixels
-    # One pixel per mask: each maps to its own pixel's cell.
-    masks = np.zeros((70, 7, 10), dtype=bool)
-    masks[np.arange(70), np.arange(70) // 10, np.arange(70) % 10] = True
-    np.testing.assert_array_equal(masks_to_cells(masks), expected.ravel())
-    # Bottom-right pixel is the last cell; pixel (6, 0) is row 5.
-    assert cmap[6, 9] == 47 and cmap[6, 0] == 40 and cmap[1, 1] == 0
-
-
-def test_masks_to_cells_errors():
-    masks = np.zeros((3, 12, 16), dtype=bool)
-    masks[0, 0, 0] = masks[2, 5, 5] = True
-    with pytest.raises(ValueError, match="object 1 is empty"):
-        masks_to_cells(masks)
-    with pytest.raises(ValueError, match=r"\(n_objects, H, W\)"):
-        masks_to_cells(masks[0])
-    with pytest.raises(ValueError, match="image is 24x16"):
-        masks_to_cells(masks[[0]], image_shape=(24, 16))
-    with pytest.raises(ValueError, match="grid_shape"):
-        masks_to_cells(masks[[0]], grid_shape=(6,))
 
 
 # ---------------------------------------------------------------- selection core
@@ -283,31 +228,6 @@ def test_default_decoder_needs_eegvid_classifier():
         pytest.skip("EEGVIDClassifier exists; fitting it is out of this file's time budget.")
 
 
-# ---------------------------------------------------------------- segmenters
-@pytest.mark.parametrize("seed", range(5))
-def test_classical_segmenter_finds_simulated_objects(seed):
-    n_objects = 2 + seed % 4
-    scene = simulate_scene(n_objects=n_objects, random_state=seed)
-    masks = ClassicalSegmenter().segment(scene.image)
-    assert masks.dtype == bool and masks.shape == (n_objects, 240, 320)
-    assert sorted(masks_to_cells(masks).tolist()) == sorted(scene.cells.tolist())
-    # Each found mask overlaps one true mask closely.
-    for mask in masks:
-        iou = (mask & scene.masks).sum((1, 2)) / (mask | scene.masks).sum((1, 2))
-        assert iou.max() > 0.85
-
-
-def test_classical_segmenter_empty_table_and_float_image():
-    scene = simulate_scene(n_objects=1, random_state=3)
-    table = scene.image.copy()
-    table[scene.masks[0]] = np.median(scene.image.reshape(-1, 3), axis=0).astype(np.uint8)
-    assert ClassicalSegmenter().segment(table).shape[0] == 0
-    masks = ClassicalSegmenter().segment(scene.image / 255.0)
-    assert masks_to_cells(masks).tolist() == scene.cells.tolist()
-    with pytest.raises(ValueError, match=r"\(H, W, 3\)"):
-        ClassicalSegmenter().segment(scene.image[..., 0])
-
-
 def test_selection_from_images_with_classical_segmenter():
     rng = np.random.default_rng(5)
     scenes = [simulate_scene(n_objects=3, random_state=s) for s in range(4)]
@@ -324,65 +244,6 @@ def test_selection_from_images_with_classical_segmenter():
         s.cells[t] for s, t in zip(scenes, targets, strict=True)
     ]
     assert sel.chance_level(images) == pytest.approx(1 / 3)
-
-
-def test_sam_segmenter_missing_checkpoint_reports_the_file(tmp_path):
-    missing = tmp_path / "no_such_sam.pth"
-    with pytest.raises(FileNotFoundError, match="no_such_sam.pth"):
-        SAMSegmenter(missing)
-
-
-def test_sam_segmenter_without_package_says_how_to_install(tmp_path):
-    try:
-        import segment_anything  # noqa: F401
-    except ImportError:
-        checkpoint = tmp_path / "sam.pth"
-        checkpoint.write_bytes(b"not a real checkpoint")
-        with pytest.raises(ImportError, match="pip install segment-anything"):
-            SAMSegmenter(checkpoint)
-    else:
-        pytest.skip("segment-anything is installed")
-
-
-def test_sam_segmenter_random_weights_when_package_installed():
-    pytest.importorskip("segment_anything")
-    seg = SAMSegmenter(None, points_per_side=4)
-    image = simulate_scene(n_objects=2, image_size=(64, 64), grid_shape=(2, 2), random_state=0)
-    with pytest.warns(UserWarning, match="randomly initialised"):
-        masks = seg.segment(image.image)
-    assert masks.ndim == 3 and masks.shape[1:] == (64, 64) and masks.dtype == bool
-
-
-# ---------------------------------------------------------------- scenes + plot
-def test_simulate_scene_contract():
-    scene = simulate_scene(n_objects=5, grid_shape=(6, 8), image_size=(120, 200), random_state=2)
-    assert scene.image.shape == (120, 200, 3) and scene.image.dtype == np.uint8
-    assert scene.masks.shape == (5, 120, 200) and scene.masks.dtype == bool
-    assert len(np.unique(scene.cells)) == 5
-    np.testing.assert_array_equal(masks_to_cells(scene.masks), scene.cells)
-    assert scene.masks.sum(0).max() == 1  # disjoint
-    same = simulate_scene(n_objects=5, grid_shape=(6, 8), image_size=(120, 200), random_state=2)
-    np.testing.assert_array_equal(same.image, scene.image)
-    forced = simulate_scene(cells=[47, 0], random_state=0)
-    assert forced.cells.tolist() == [47, 0]
-    with pytest.raises(ValueError, match="distinct"):
-        simulate_scene(cells=[3, 3])
-
-
-def test_plot_selection_returns_figure_and_saves_png(tmp_path):
-    from matplotlib.figure import Figure
-
-    from skeegvid.plot_selection import plot_selection
-
-    scene = simulate_scene(n_objects=4, random_state=0)
-    posterior = np.random.default_rng(0).dirichlet(np.ones(N_CELLS))
-    fig = plot_selection(scene.image, posterior, scene.cells, chosen=2, true=1, masks=scene.masks)
-    assert isinstance(fig, Figure)
-    path = tmp_path / "selection.png"
-    fig.savefig(path, dpi=60)
-    assert path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with pytest.raises(ValueError, match="48 cells"):
-        plot_selection(scene.image, posterior[:10], scene.cells, 0)
 
 
 # ---------------------------------------------------------------- end to end

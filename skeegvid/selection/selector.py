@@ -16,113 +16,15 @@ decoder's window methods: ``decision_function_windows`` (or
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from sklearn.base import BaseEstimator, clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
-from .segmenters import ClassicalSegmenter, SAMSegmenter, Segmenter, check_image
-from .validation import check_grid_shape as _check_grid_shape
+from .candidates import resolve_candidates
+from .grid import _check_grid_shape, _is_int_like
 
-__all__ = [
-    "CandidateSelector",
-    "ClassicalSegmenter",
-    "SAMSegmenter",
-    "Segmenter",
-    "cell_index_map",
-    "masks_to_cells",
-]
-
-
-def cell_index_map(image_shape: tuple[int, int], grid_shape=(6, 8)) -> np.ndarray:
-    """Grid cell of every pixel of an ``(H, W)`` image.
-
-    Pixel ``(r, c)`` belongs to row ``floor(r * N / H)`` and column
-    ``floor(c * M / W)`` of the ``(N, M)`` grid, i.e. to cell
-    ``row * M + col``. When ``H`` (``W``) is not a multiple of ``N`` (``M``),
-    rows (columns) of cells therefore differ by at most one pixel in height
-    (width); the split is exact and covers every pixel once.
-
-    Parameters
-    ----------
-    image_shape : (int, int)
-        ``(H, W)``.
-    grid_shape : (int, int), default=(6, 8)
-        ``(N, M)``.
-
-    Returns
-    -------
-    cells : ndarray of shape (H, W), int64
-    """
-    n_rows, n_cols = _check_grid_shape(grid_shape)
-    height, width = (int(v) for v in image_shape)
-    if height < 1 or width < 1:
-        raise ValueError(f"image_shape must be positive, got {image_shape!r}.")
-    row_of = (np.arange(height, dtype=np.int64) * n_rows) // height
-    col_of = (np.arange(width, dtype=np.int64) * n_cols) // width
-    return row_of[:, None] * n_cols + col_of[None, :]
-
-
-def masks_to_cells(masks, grid_shape=(6, 8), image_shape: tuple[int, int] | None = None):
-    """Assign each object mask to the grid cell holding most of its pixels (SPEC §8).
-
-    Parameters
-    ----------
-    masks : array-like of shape (n_objects, H, W)
-        One mask per object; non-zero (``True``) pixels belong to the object.
-    grid_shape : (int, int), default=(6, 8)
-        ``(N, M)`` grid; cells are numbered row-major, cell ``i`` is row
-        ``i // M``, column ``i % M``. Pixel ``(r, c)`` is in row
-        ``floor(r * N / H)`` and column ``floor(c * M / W)`` (see
-        :func:`cell_index_map`), which handles image sizes that are not
-        multiples of the grid.
-    image_shape : (int, int), optional
-        If given, the masks must have this ``(H, W)`` (e.g. the image's).
-
-    Returns
-    -------
-    cells : ndarray of shape (n_objects,), int64
-        A mask split evenly between several cells goes to the lowest cell
-        index among them (deterministic tie-break).
-
-    Raises
-    ------
-    ValueError
-        If ``masks`` is not 3-D, does not match ``image_shape``, or a mask is
-        empty (the message names the object index).
-
-    Examples
-    --------
-    >>> masks = np.zeros((1, 6, 8), dtype=bool)
-    >>> masks[0, 2, 3:5] = True  # two pixels in cell 19, none elsewhere
-    >>> masks_to_cells(masks).tolist()
-    [19]
-    """
-    masks = np.asarray(masks)
-    if masks.ndim != 3:
-        hint = " Wrap a single mask as masks[None]." if masks.ndim == 2 else ""
-        raise ValueError(
-            f"masks must be a stack of shape (n_objects, H, W), got an array of shape "
-            f"{masks.shape}.{hint}"
-        )
-    n_rows, n_cols = _check_grid_shape(grid_shape)
-    n_objects, height, width = masks.shape
-    if image_shape is not None and (height, width) != tuple(int(v) for v in image_shape[:2]):
-        raise ValueError(
-            f"The masks are {height}x{width} pixels but the image is "
-            f"{image_shape[0]}x{image_shape[1]}: masks must have the image's size."
-        )
-    masks = masks != 0
-    cell_map = cell_index_map((height, width), (n_rows, n_cols)).ravel()
-    cells = np.empty(n_objects, dtype=np.int64)
-    for j in range(n_objects):
-        counts = np.bincount(cell_map[masks[j].ravel()], minlength=n_rows * n_cols)
-        if counts.sum() == 0:
-            raise ValueError(f"Mask of object {j} is empty: it cannot be assigned to a cell.")
-        cells[j] = int(np.argmax(counts))  # first maximum = lowest cell index
-    return cells
+__all__ = ["CandidateSelector"]
 
 
 def _num_samples(X) -> int:
@@ -136,15 +38,9 @@ def _num_samples(X) -> int:
         ) from None
 
 
-def _is_int_like(values: np.ndarray) -> bool:
-    return values.dtype != bool and (
-        np.issubdtype(values.dtype, np.integer)
-        or (
-            np.issubdtype(values.dtype, np.floating)
-            and np.all(np.isfinite(values))
-            and np.all(values == np.round(values))
-        )
-    )
+def _safe_log(proba) -> np.ndarray:
+    proba = np.asarray(proba, dtype=np.float64)
+    return np.log(np.clip(proba, np.finfo(np.float64).tiny, None))
 
 
 class CandidateSelector(BaseEstimator):
@@ -347,91 +243,13 @@ class CandidateSelector(BaseEstimator):
     # ----------------------------------------------------------- candidates
     def _resolve_candidates(self, candidates, n_trials: int | None) -> list[np.ndarray]:
         """Candidate cells per trial (list of int arrays), validated against the grid."""
-        n_rows, n_cols = _check_grid_shape(self.grid_shape)
-        if candidates is None:
-            raise ValueError("candidates is required.")
-        if isinstance(candidates, np.ndarray):
-            if candidates.ndim <= 1 or (candidates.ndim == 3):
-                per_trial, single = [candidates], True
-            elif candidates.ndim in (2, 4):
-                per_trial, single = list(candidates), False
-            else:
-                raise ValueError(
-                    f"candidates as an array must be 1-D to 4-D, got shape {candidates.shape}."
-                )
-        elif isinstance(candidates, Sequence) and not isinstance(candidates, str):
-            if len(candidates) > 0 and all(np.ndim(c) == 0 for c in candidates):
-                per_trial, single = [candidates], True
-            else:
-                per_trial, single = list(candidates), False
-        else:
-            raise TypeError(
-                "candidates must be a list (one entry per trial) of cell lists, mask stacks "
-                f"or images, or one such set for all trials; got {type(candidates).__name__}."
-            )
-        if not single and n_trials is not None and len(per_trial) != n_trials:
-            raise ValueError(
-                f"candidates has {len(per_trial)} entries but X has {n_trials} trials: give "
-                "one candidate set per trial (or a single set for all trials)."
-            )
-        cells = [
-            self._entry_to_cells(entry, i, (n_rows, n_cols)) for i, entry in enumerate(per_trial)
-        ]
-        if single and n_trials is not None:
-            cells = cells * n_trials
-        return cells
-
-    def _entry_to_cells(self, entry, i: int, grid_shape) -> np.ndarray:
-        n_cells = grid_shape[0] * grid_shape[1]
-        arr = np.asarray(entry)
-        if arr.ndim == 3:
-            is_image = self.segmenter is not None and arr.shape[-1] == 3 and arr.dtype != bool
-            if is_image:
-                image = check_image(arr)
-                seg = self.segmenter
-                masks = seg.segment(arr) if hasattr(seg, "segment") else seg(arr)
-                masks = np.asarray(masks)
-                if masks.ndim == 3 and masks.shape[0] == 0:
-                    raise ValueError(f"The segmenter found no object in the image of trial {i}.")
-                try:
-                    cells = masks_to_cells(masks, grid_shape, image_shape=image.shape[:2])
-                except ValueError as exc:
-                    raise ValueError(f"Segmenter output for trial {i}: {exc}") from None
-            else:
-                if arr.shape[0] == 0:
-                    raise ValueError(f"Trial {i} has an empty mask stack (no candidates).")
-                try:
-                    cells = masks_to_cells(arr, grid_shape)
-                except ValueError as exc:
-                    raise ValueError(f"Candidates of trial {i}: {exc}") from None
-        elif arr.ndim <= 1:
-            arr = arr.ravel()
-            if arr.size == 0:
-                raise ValueError(f"Trial {i} has no candidates.")
-            if not _is_int_like(arr):
-                raise ValueError(
-                    f"Candidate cells of trial {i} must be integers, got {arr.tolist()!r}."
-                )
-            cells = arr.astype(np.int64)
-        else:
-            raise ValueError(
-                f"Candidates of trial {i} must be a list of cells, a mask stack (J, H, W) or "
-                f"an image (H, W, 3) with a segmenter; got an array of shape {arr.shape}."
-            )
-        outside = cells[(cells < 0) | (cells >= n_cells)]
-        if outside.size:
-            raise ValueError(
-                f"Candidate cells {outside.tolist()} of trial {i} are outside the "
-                f"{grid_shape[0]}x{grid_shape[1]} grid (cells 0..{n_cells - 1})."
-            )
-        if hasattr(self, "cell_columns_"):
-            unknown = cells[self.cell_columns_[cells] < 0]
-            if unknown.size:
-                raise ValueError(
-                    f"Candidate cells {unknown.tolist()} of trial {i} are not among the "
-                    "decoder's classes_; it cannot score them."
-                )
-        return cells
+        return resolve_candidates(
+            candidates,
+            n_trials,
+            self.grid_shape,
+            segmenter=self.segmenter,
+            cell_columns=getattr(self, "cell_columns_", None),
+        )
 
     # ------------------------------------------------------------- predict
     def _candidate_scores(self, scores: np.ndarray, cells: list[np.ndarray]) -> list[np.ndarray]:
@@ -554,8 +372,3 @@ class CandidateSelector(BaseEstimator):
         """
         cells = self._resolve_candidates(candidates, n_trials)
         return float(np.mean([1.0 / len(np.unique(c)) for c in cells]))
-
-
-def _safe_log(proba) -> np.ndarray:
-    proba = np.asarray(proba, dtype=np.float64)
-    return np.log(np.clip(proba, np.finfo(np.float64).tiny, None))

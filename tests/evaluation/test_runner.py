@@ -1,100 +1,15 @@
-"""Benchmark runner (resumable) and report generator."""
+"""Benchmark runner (resumable), the model grid, and the ``skeegvid benchmark`` command."""
 
 from __future__ import annotations
-
-import argparse
 
 import numpy as np
 import pandas as pd
 import pytest
 from sklearn.utils import Bunch
 
-from skeegvid import benchmark
-from skeegvid.benchmark import (
-    BUDGETS,
-    _parse_ints,
-    add_benchmark_parser,
-    make_estimator,
-    make_report,
-    run_benchmark,
-)
-from skeegvid.protocols import RESULT_COLUMNS
-
-
-def _row(protocol, model, pretrain, seed, subject, win, trial, **kw):
-    row = dict.fromkeys(RESULT_COLUMNS)
-    row.update(
-        dataset="bciciv2b",
-        protocol=protocol,
-        model=model,
-        pretrain=pretrain,
-        seed=seed,
-        subject=subject,
-        n_train_trials=100,
-        n_test_trials=50,
-        n_train_windows=400,
-        n_test_windows=200,
-        window_accuracy=win,
-        trial_accuracy=trial,
-        fit_time=1.0,
-        lambda_cls="0.1" if pretrain == "yes" else "-",
-        predictor="rope" if pretrain == "yes" else "-",
-        budget="quick",
-    )
-    row.update(kw)
-    return row
-
-
-@pytest.fixture
-def results_csv(tmp_path):
-    rows = []
-    plain = {"all": [0.70, 0.71, 0.72], "1": [0.60] * 3, "2": [0.80] * 3}
-    tlp = {"all": [0.72, 0.74, 0.70], "1": [0.65, 0.55, 0.62], "2": [0.81, 0.82, 0.79]}
-    trial_plain, trial_tlp = [0.75] * 3, [0.80, 0.78, 0.74]
-    for seed in range(3):
-        for subject in ("all", "1", "2"):
-            tp = trial_plain[seed] if subject == "all" else plain[subject][seed]
-            tt = trial_tlp[seed] if subject == "all" else tlp[subject][seed]
-            rows.append(_row("pooled", "eegnet", "no", seed, subject, plain[subject][seed], tp))
-            rows.append(_row("pooled", "eegnet", "yes", seed, subject, tlp[subject][seed], tt))
-        rows.append(_row("pooled", "tsrl", "n/a", seed, "all", np.nan, 0.716))
-    for seed in range(2):
-        for subject in ("1", "2"):
-            rows.append(_row("within", "eegvid", "no", seed, subject, 0.60, 0.62))
-            rows.append(_row("within", "eegvid", "yes", seed, subject, 0.66, 0.70))
-    path = tmp_path / "results.csv"
-    pd.DataFrame(rows).to_csv(path, index=False)
-    return path
-
-
-def _line(text, *starts):
-    return [ln for ln in text.splitlines() if all(s in ln for s in starts)]
-
-
-def test_report_numbers_and_k_of_n(results_csv, tmp_path):
-    report = make_report(results_csv, tmp_path / "report")
-    text = report.read_text()
-    assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
-    # main table: mean ± sd over seeds next to the study's numbers
-    (plain,) = _line(text, "| eegnet | no |")
-    assert "71.00 ± 1.00" in plain and "75.00 ± 0.00" in plain and "70.01 ± 0.19" in plain
-    (tlp,) = _line(text, "| eegnet | yes |")
-    assert "72.00 ± 2.00" in tlp and "77.33 ± 3.06" in tlp and "76.42 (= 70.01 + 6.41)" in tlp
-    (anchor,) = _line(text, "| tsrl |")
-    assert "71.60" in anchor and "| – |" in anchor
-    # paired Stage 1 change: window deltas +2, +3, -2 points
-    (gain,) = _line(text, "| eegnet | λ=0.1, rope |")
-    cells = [c.strip() for c in gain.strip("|").split("|")]
-    assert cells[2] == "+1.00 ± 2.65" and cells[3] == "2 of 3"  # window, over seeds
-    assert cells[4] == "+2.33 ± 3.06" and cells[5] == "2 of 3"  # trial, over seeds
-    assert cells[6] == "4 of 6"  # (seed, subject) pairs, window
-    assert cells[7] == "2 of 2"  # subjects (averaged over seeds), window
-    assert cells[9] == "+2.00, +3.00, -2.00" and cells[10] == "+6.41"
-    # subject-wise protocol: mean over subjects, study's TLP number and gain
-    (within,) = _line(text, "| eegvid | yes |")
-    assert "66.00 ± 0.00" in within and "73.18" in within
-    (within_gain,) = _line(text, "| eegvid | λ=0.1, rope |")
-    assert "+6.00 ± 0.00" in within_gain and "+6.31" in within_gain
+from skeegvid.cli import build_parser, run_benchmark_cli
+from skeegvid.evaluation import runner
+from skeegvid.evaluation.runner import BUDGETS, _parse_ints, make_estimator, run_benchmark
 
 
 def _tiny_dataset(seed=0):
@@ -128,7 +43,7 @@ def test_runner_resumes_and_skips_existing_keys(tmp_path, monkeypatch, capsys):
     def boom(*args, **kwargs):
         raise AssertionError("a finished run was fitted again")
 
-    monkeypatch.setitem(benchmark.PROTOCOLS, "pooled", boom)
+    monkeypatch.setitem(runner.PROTOCOLS, "pooled", boom)
     capsys.readouterr()
     again = run_benchmark(data, "pooled", raise_errors=True, **kw)
     assert len(again) == len(first)
@@ -152,9 +67,7 @@ def test_runner_within_and_loso_resume_per_subject(tmp_path):
 
 
 def test_cli_parser_and_report_only(results_csv, tmp_path):
-    parser = argparse.ArgumentParser()
-    add_benchmark_parser(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(
+    args = build_parser().parse_args(
         [
             "benchmark",
             "--dataset",
@@ -178,7 +91,7 @@ def test_cli_parser_and_report_only(results_csv, tmp_path):
             "--report-only",
         ]
     )
-    assert args.func is benchmark.run_benchmark_cli
+    assert args.func is run_benchmark_cli
     assert (args.dataset, args.protocol, args.budget, args.device) == (
         "sim",
         "loso",

@@ -1,4 +1,4 @@
-"""Protocols: the splits of SPEC §9, and that the held-out side never reaches fit."""
+"""Protocols: the folds of SPEC §9, and that the held-out side never reaches fit."""
 
 from __future__ import annotations
 
@@ -13,12 +13,11 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 
-from skeegvid.protocols import (
+from skeegvid.evaluation.data import load_dataset
+from skeegvid.evaluation.protocols import (
     RESULT_COLUMNS,
     leave_one_subject_out,
-    load_dataset,
     pooled_cross_session,
-    split_sessions,
     within_subject,
 )
 
@@ -107,23 +106,6 @@ def _fit_calls(tag):
     return [ids for event, ids, _ in RECORDS[tag] if event == "fit"]
 
 
-def test_split_sessions_rules():
-    meta = pd.DataFrame({"subject": [1] * 5, "session": ["01T", "02T", "03T", "04E", "05E"]})
-    np.testing.assert_array_equal(split_sessions(meta), [True, True, True, False, False])
-    meta = pd.DataFrame({"subject": [1, 1, 2, 2], "session": ["0train", "1test"] * 2})
-    np.testing.assert_array_equal(split_sessions(meta), [True, False, True, False])
-    meta = pd.DataFrame({"subject": [1] * 4, "session": ["10", "2", "1", "0"]})
-    # Natural order 0, 1, 2, 10: the first half trains.
-    np.testing.assert_array_equal(split_sessions(meta), [False, False, True, True])
-    meta = pd.DataFrame({"subject": [1] * 3, "session": ["0", "1", "2"]})
-    np.testing.assert_array_equal(split_sessions(meta), [True, True, False])
-    np.testing.assert_array_equal(split_sessions(meta, train_sessions=["2"]), [False, False, True])
-    with pytest.raises(ValueError, match="at least two sessions"):
-        split_sessions(pd.DataFrame({"subject": [1, 1], "session": ["0", "0"]}))
-    with pytest.raises(ValueError, match="leaves no"):
-        split_sessions(meta, train_sessions=["0", "1", "2"])
-
-
 def test_pooled_trains_on_training_sessions_only_and_reports_subjects():
     X, y, meta = _synthetic()
     est = Pipeline([("norm", RecordingScaler()), ("clf", RecordingClassifier("pooled"))])
@@ -210,7 +192,7 @@ def test_factory_and_real_fit_with_logistic_regression():
 
 
 def test_windowed_anchor_reports_window_accuracy():
-    from skeegvid.baselines import WindowedClassifier
+    from skeegvid.evaluation.baselines import WindowedClassifier
 
     X, y, meta = _synthetic(n_times=96)
     flat = FunctionTransformer(lambda A: np.asarray(A).reshape(len(A), -1))

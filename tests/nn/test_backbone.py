@@ -15,9 +15,9 @@ from skeegvid.nn.backbone import (
     attach_latent_adapter,
     build_backbone,
     resolve_backbone_class,
-    restore_head,
 )
 from skeegvid.nn.encoder import EEGVIDEncoder
+from skeegvid.nn.tlp import load_matching_state
 
 SHAPES = {
     "22x250": (22, 250, 250.0),
@@ -95,9 +95,17 @@ def test_smoke_braindecode_models(name, shape):
     assert type(model.final_layer) is head_type  # the input model is untouched
     x = _x(n_chans, n_times)
 
-    # Restoring the head on an untrained adapted body gives back the original model.
-    restored = restore_head(adapted, head)
-    assert type(restored.final_layer) is head_type
+    # Stage 2's path: an untrained adapted body under a fresh original head gives back
+    # the original model.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        restored = build_backbone(
+            name, n_chans=n_chans, n_outputs=N_OUTPUTS, n_times=n_times, sfreq=sfreq
+        )
+    restored.final_layer.load_state_dict(model.final_layer.state_dict())
+    load_matching_state(restored, adapted.state_dict())
+    # (parametrized heads get a new class per instance: compare names)
+    assert type(restored.final_layer).__name__ == head_type.__name__
     model.eval()
     restored.eval()
     with torch.no_grad():
@@ -331,31 +339,3 @@ def test_model_without_final_layer_errors():
 
     with pytest.raises(ValueError, match="does not pass through final_layer"):
         attach_latent_adapter(Unused(), 4, n_chans=3, n_times=10)
-
-
-def test_restore_head_keeps_stage1_body_and_original_head():
-    from braindecode.models import EEGNet
-
-    torch.manual_seed(0)
-    model = EEGNet(n_chans=4, n_outputs=2, n_times=256)
-    adapted, head = attach_latent_adapter(model, LATENT, n_chans=4, n_times=256)
-    # "Stage 1": change the body of the adapted model.
-    opt = torch.optim.SGD(adapted.parameters(), lr=0.1)
-    adapted(_x(4, 256)).pow(2).sum().backward()
-    opt.step()
-    restored = restore_head(adapted, head)
-    for k, p in _body_params(restored).items():
-        torch.testing.assert_close(p, _body_params(adapted)[k])
-    body_model = _body_params(model)
-    assert any(not torch.equal(p, body_model[k]) for k, p in _body_params(restored).items())
-    pairs = zip(
-        restored.final_layer.named_parameters(),
-        head.parameters(),
-        model.final_layer.parameters(),
-        strict=True,
-    )
-    for (k, p), q, r in pairs:
-        torch.testing.assert_close(p, q, msg=k)
-        torch.testing.assert_close(p, r, msg=k)
-        assert p is not q  # a copy, not the same tensor
-    assert restored(_x(4, 256)).shape == (2, 2)

@@ -1,0 +1,273 @@
+"""skorch callbacks of skeegvid: the EMA target update and resumable checkpoints.
+
+:class:`EMAUpdate` moves the EMA target encoder after every optimiser step
+(SPEC §5). :class:`TrainingCheckpoint` makes long fits resumable.
+
+skorch's ``Checkpoint`` / ``LoadInitState`` restore the weights, the
+optimiser and the history, but not the random number generators, the
+early-stopping state or the number of epochs left, so a resumed fit does not
+reach the result of an uninterrupted one. :class:`TrainingCheckpoint` saves
+all of it after every ``every`` epochs and, when the same fit is started
+again, picks up where it stopped::
+
+    ckpt = TrainingCheckpoint("runs/subject1")
+    clf = EEGVIDClassifier("EEGNetv4", random_state=0, callbacks=[ckpt])
+    clf.fit(X, y)   # interrupted (crash, pre-emption, Ctrl-C) ...
+    clf.fit(X, y)   # ... the same call again resumes: same result as one run
+
+The checkpoint is a ``torch.save`` file holding only tensors, numbers,
+strings and containers, read back with ``torch.load(weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+from skorch.callbacks import Callback
+
+__all__ = ["EMAUpdate", "TrainingCheckpoint"]
+
+_FORMAT = 1
+
+
+def _plain(value):
+    """``value`` made of tensors, numbers, strings and containers, or raise TypeError."""
+    if isinstance(value, np.generic):  # before float: np.float64 subclasses float
+        return value.item()
+    if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):
+        return value
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_plain(v) for v in value)
+    raise TypeError(type(value).__name__)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def _data_fingerprint(dataset) -> str:
+    """Hash of the training data (the windows, counts, labels and events of an EventDataset)."""
+    h = hashlib.blake2b(digest_size=16)
+    for name in ("windows", "n_windows", "labels", "events"):
+        value = getattr(dataset, name, None)
+        if value is None:
+            continue
+        arr = value.numpy() if isinstance(value, torch.Tensor) else np.asarray(value)
+        h.update(name.encode())
+        h.update(str(arr.shape).encode())
+        h.update(np.ascontiguousarray(arr).tobytes())
+    if not hasattr(dataset, "windows"):
+        h.update(str(len(dataset)).encode())
+    return h.hexdigest()
+
+
+class EMAUpdate(Callback):
+    """Update the EMA target encoder after every optimiser step.
+
+    skorch notifies ``on_batch_end`` after ``optimizer.step()``, so each
+    training batch is followed by exactly one EMA step.
+
+    Parameters
+    ----------
+    decay : float, default=0.995
+    """
+
+    def __init__(self, decay: float = 0.995):
+        self.decay = decay
+
+    def on_batch_end(self, net, batch=None, training=None, **kwargs):  # noqa: D102
+        if training and hasattr(net.module_, "update_target"):
+            net.module_.update_target(self.decay)
+
+
+class TrainingCheckpoint(Callback):
+    """Save the whole training state every few epochs; resume an interrupted fit.
+
+    Saved: the network and optimiser ``state_dict``, the history, the torch /
+    CUDA / numpy / Python random states, the state of the other callbacks
+    (early stopping's counter, best score and best weights) and the number
+    of epochs done. On ``fit``, when ``resume`` is True and a checkpoint of
+    the same training run exists (same data, same network shapes), it is
+    restored and only the remaining ``max_epochs - epochs_done`` epochs run;
+    with the same ``random_state`` the result equals an uninterrupted fit.
+
+    Parameters
+    ----------
+    dirname : path-like
+        Folder of the checkpoint (created if needed). Use one folder per
+        training run: Stage 1 and Stage 2, or two subjects, need two.
+    every : int, default=1
+        Save after every ``every`` epochs (and at the end of training).
+    resume : bool, default=True
+        Restore an existing checkpoint at the start of ``fit``. If False, an
+        existing checkpoint is overwritten.
+    f_checkpoint : str, default="training_checkpoint.pt"
+        File name inside ``dirname``.
+
+    Attributes
+    ----------
+    resumed_from_ : int
+        Epochs restored from the checkpoint at the start of the last fit
+        (0 when it started from scratch).
+
+    Notes
+    -----
+    Put it after the callbacks whose state it saves (it is, when given in an
+    estimator's ``callbacks``: they come after the built-in ones). A run
+    that finished (``max_epochs`` reached or early stopping) leaves a
+    checkpoint marked finished: fitting again with ``resume=True`` restores
+    the finished state and trains no further epoch; delete the folder or pass
+    ``resume=False`` to train anew. A run stopped by Ctrl-C (which skorch
+    ends quietly, like early stopping) is not marked finished and resumes
+    from its last saved epoch. A checkpoint from another run (other
+    data or network shapes) raises a ``ValueError``.
+    """
+
+    def __init__(
+        self,
+        dirname: str | os.PathLike = "checkpoints",
+        *,
+        every: int = 1,
+        resume: bool = True,
+        f_checkpoint: str = "training_checkpoint.pt",
+    ):
+        self.dirname = dirname
+        self.every = every
+        self.resume = resume
+        self.f_checkpoint = f_checkpoint
+
+    @property
+    def path(self) -> Path:
+        """The checkpoint file."""
+        return Path(self.dirname) / self.f_checkpoint
+
+    # -- saving ------------------------------------------------------------------
+    def _fingerprint(self, net, X) -> dict:
+        shapes = [[k, list(v.shape)] for k, v in net.module_.state_dict().items()]
+        return {"data": _data_fingerprint(X), "module": shapes}
+
+    def _callback_states(self, net) -> dict:
+        states = {}
+        for name, cb in net.callbacks_:
+            if cb is self:
+                continue
+            state = {}
+            for key, value in vars(cb).items():
+                if key.endswith("_") and not key.startswith("_"):
+                    try:
+                        state[key] = _plain(value)
+                    except TypeError:
+                        continue  # not part of the training state (e.g. an open file)
+            states[name] = state
+        return states
+
+    def _save(self, net, finished: bool) -> None:
+        cuda = (
+            torch.cuda.get_rng_state_all()
+            if torch.cuda.is_available() and torch.cuda.is_initialized()
+            else []
+        )
+        np_state = np.random.get_state()  # noqa: NPY002 - the global state is what we save
+        state = {
+            "format": _FORMAT,
+            "fingerprint": self._fingerprint_,
+            "epochs_done": len(net.history),
+            "finished": finished,
+            "module": net.module_.state_dict(),
+            "optimizer": net.optimizer_.state_dict(),
+            "history": json.dumps(list(net.history), default=_json_default),
+            "callbacks": self._callback_states(net),
+            "rng": {
+                "torch": torch.get_rng_state(),
+                "cuda": cuda,
+                "numpy": [
+                    np_state[0],
+                    torch.from_numpy(np_state[1].astype(np.int64)),
+                    *[_plain(v) for v in np_state[2:]],
+                ],
+                "python": _plain(random.getstate()),
+            },
+        }
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, self.path)  # atomic: an interruption never leaves half a file
+
+    # -- restoring ---------------------------------------------------------------
+    def _restore(self, net, state: dict) -> None:
+        from skorch.history import History
+
+        net.module_.load_state_dict(state["module"])
+        net.optimizer_.load_state_dict(state["optimizer"])
+        net.history_ = History(json.loads(state["history"]))
+        for name, cb in net.callbacks_:
+            for key, value in state["callbacks"].get(name, {}).items():
+                setattr(cb, key, value)
+        rng = state["rng"]
+        torch.set_rng_state(rng["torch"])
+        if rng["cuda"] and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(rng["cuda"])
+        kind, keys, *rest = rng["numpy"]
+        np.random.set_state((kind, keys.numpy().astype(np.uint32), *rest))  # noqa: NPY002
+        version, internal, gauss = rng["python"]
+        random.setstate((version, tuple(internal), gauss))
+
+    # -- skorch hooks --------------------------------------------------------------
+    def on_train_begin(self, net, X=None, y=None, **kwargs):  # noqa: D102
+        if int(self.every) < 1:
+            raise ValueError(f"every must be a positive integer, got {self.every}.")
+        self._fingerprint_ = self._fingerprint(net, X)
+        self._max_epochs = net.max_epochs
+        self.resumed_from_ = 0
+        if not (self.resume and self.path.is_file()):
+            return
+        try:
+            state = torch.load(self.path, weights_only=True, map_location="cpu")
+        except Exception as err:
+            raise ValueError(
+                f"Could not read the checkpoint {self.path} ({err}); delete it or pass "
+                "resume=False."
+            ) from err
+        if state.get("format") != _FORMAT or state.get("fingerprint") != self._fingerprint_:
+            raise ValueError(
+                f"The checkpoint {self.path} belongs to another training run (other data or "
+                "network shapes); use another dirname, delete it, or pass resume=False."
+            )
+        self._restore(net, state)
+        done = int(state["epochs_done"])
+        self.resumed_from_ = done
+        # fit_loop reads max_epochs after on_train_begin: run only what is left.
+        net.max_epochs = 0 if state["finished"] else max(int(self._max_epochs) - done, 0)
+
+    def on_epoch_end(self, net, **kwargs):  # noqa: D102
+        if len(net.history) % int(self.every) == 0:
+            self._save(net, finished=False)
+
+    def _finished(self, net) -> bool:
+        # An epoch interrupted by Ctrl-C leaves a history row without its duration.
+        done = sum("dur" in row for row in net.history)
+        if done >= int(self._max_epochs):
+            return True
+        # Early stopping ends a run too; skorch signals both it and Ctrl-C with a
+        # KeyboardInterrupt, so ask the callbacks whether their patience ran out.
+        for _, cb in net.callbacks_:
+            patience, misses = getattr(cb, "patience", None), getattr(cb, "misses_", None)
+            if patience is not None and misses is not None and misses >= patience:
+                return True
+        return False
+
+    def on_train_end(self, net, **kwargs):  # noqa: D102
+        net.max_epochs = self._max_epochs
+        if self._finished(net):
+            self._save(net, finished=True)
+        # Otherwise (Ctrl-C) the last epoch's checkpoint is the state to resume from.

@@ -1,0 +1,83 @@
+"""Evaluation: the study's protocols, the classical anchors, the benchmark and its report.
+
+The data flow, one way::
+
+    data        load_dataset, split_sessions    trials, labels, sessions
+      -> protocols  pooled_cross_session, ...      folds; fit on training side; rows
+      -> runner     run_benchmark, make_estimator  the grid; resumable results.csv
+      -> report     make_report                    report.md and gains.png
+
+Modules, one job each:
+
+- :mod:`~skeegvid.evaluation.data` — datasets to ``(X, y, metadata)`` and the
+  training/evaluation session split;
+- :mod:`~skeegvid.evaluation.protocols` — pooled cross-session,
+  within-subject and leave-one-subject-out, at window and trial level;
+- :mod:`~skeegvid.evaluation.baselines` — TS+LR and CSP+LDA, per trial or
+  per window (:class:`WindowedClassifier`);
+- :mod:`~skeegvid.evaluation.runner` — the model grid (:data:`NETWORKS`,
+  :data:`ANCHORS`, :data:`BUDGETS`) and :func:`run_benchmark`;
+- :mod:`~skeegvid.evaluation.results` — the results file's columns, run key,
+  reading and appending;
+- :mod:`~skeegvid.evaluation.report` — :func:`make_report`;
+- :mod:`~skeegvid.evaluation.study` — the study's published numbers
+  (package data ``study_results.json``).
+
+The ``skeegvid benchmark`` command (:mod:`skeegvid.cli`) drives the runner
+and the report. Names load on first use, so ``import skeegvid.evaluation``
+stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = [
+    "ANCHORS",
+    "BUDGETS",
+    "NETWORKS",
+    "RESULT_COLUMNS",
+    "WindowedClassifier",
+    "leave_one_subject_out",
+    "load_dataset",
+    "make_csp_lda",
+    "make_estimator",
+    "make_report",
+    "make_ts_lr",
+    "pooled_cross_session",
+    "run_benchmark",
+    "split_sessions",
+    "study_gain",
+    "study_reference",
+    "within_subject",
+]
+
+_HOME = {
+    "load_dataset": "data",
+    "split_sessions": "data",
+    "RESULT_COLUMNS": "protocols",
+    "pooled_cross_session": "protocols",
+    "within_subject": "protocols",
+    "leave_one_subject_out": "protocols",
+    "WindowedClassifier": "baselines",
+    "make_ts_lr": "baselines",
+    "make_csp_lda": "baselines",
+    "ANCHORS": "runner",
+    "BUDGETS": "runner",
+    "NETWORKS": "runner",
+    "make_estimator": "runner",
+    "run_benchmark": "runner",
+    "make_report": "report",
+    "study_gain": "study",
+    "study_reference": "study",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,365 @@
+"""The benchmark report: ``report.md`` and ``gains.png`` from a results file (SPEC §11).
+
+:func:`make_report` reads ``results.csv`` (written by
+:func:`~skeegvid.evaluation.runner.run_benchmark`) and writes each number
+next to the study's (:mod:`~skeegvid.evaluation.study`), the paired Stage 1
+change per backbone, per seed and per subject ("k of n positive"), any
+ablation tables, and a figure of the gains. The figure is drawn on a
+:class:`matplotlib.figure.Figure`: the matplotlib backend of the calling
+process is left alone.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .results import NA, _read_results
+from .study import study_gain, study_reference
+
+__all__ = ["make_report"]
+
+#: Section titles of the protocols.
+_PROTOCOL_TITLE = {
+    "pooled": "Pooled cross-session",
+    "within": "Within-subject (training -> evaluation sessions)",
+    "loso": "Leave-one-subject-out",
+}
+
+
+def _pct(values) -> str:
+    """Accuracies (fractions) as ``"mean ± sd"`` in % (sample sd; ``"–"`` if none)."""
+    values = np.asarray(values, dtype=float) * 100
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return "–"
+    if len(values) == 1:
+        return f"{values[0]:.2f}"
+    return f"{values.mean():.2f} ± {values.std(ddof=1):.2f}"
+
+
+def _pts(values) -> str:
+    """Changes (fractions) as signed ``"+mean ± sd"`` points."""
+    values = np.asarray(values, dtype=float) * 100
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return "–"
+    sd = f" ± {values.std(ddof=1):.2f}" if len(values) > 1 else ""
+    return f"{values.mean():+.2f}{sd}"
+
+
+def _k_of_n(deltas) -> str:
+    """``"k of n"``: how many finite changes are positive."""
+    deltas = np.asarray(deltas, dtype=float)
+    deltas = deltas[np.isfinite(deltas)]
+    return f"{int((deltas > 0).sum())} of {len(deltas)}" if len(deltas) else "–"
+
+
+def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
+    """One accuracy per run and seed: the 'all' row (pooled) or the mean over subjects."""
+    group = [
+        c
+        for c in [
+            "dataset",
+            "protocol",
+            "budget",
+            "model",
+            "pretrain",
+            "lambda_cls",
+            "predictor",
+            "seed",
+        ]
+        if c in frame
+    ]
+    pooled = frame[frame["subject"] == "all"]
+    subjectwise = frame[(frame["subject"] != "all") & (frame["protocol"] != "pooled")]
+    parts = []
+    if len(pooled):
+        parts.append(
+            pooled.assign(n_subjects=np.nan)[
+                [*group, "window_accuracy", "trial_accuracy", "n_subjects"]
+            ]
+        )
+    if len(subjectwise):
+        agg = (
+            subjectwise.groupby(group, dropna=False)
+            .agg(
+                window_accuracy=("window_accuracy", "mean"),
+                trial_accuracy=("trial_accuracy", "mean"),
+                n_subjects=("subject", "nunique"),
+            )
+            .reset_index()
+        )
+        parts.append(agg)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=group)
+
+
+def _paired(frame: pd.DataFrame, level: str) -> pd.DataFrame:
+    """Stage 1 change per backbone and config: rows (yes - no) paired on seed and subject."""
+    on = ["dataset", "protocol", "budget", "model", "seed", "subject"]
+    on = [c for c in on if c in frame]
+    nets = frame[frame["pretrain"].isin(["yes", "no"])]
+    yes = nets[nets["pretrain"] == "yes"]
+    no = nets[nets["pretrain"] == "no"][[*on, "window_accuracy", "trial_accuracy"]]
+    merged = yes.merge(no, on=on, suffixes=("", "_plain"))
+    for lvl in ("window", "trial"):
+        merged[f"delta_{lvl}"] = merged[f"{lvl}_accuracy"] - merged[f"{lvl}_accuracy_plain"]
+    if level == "seed":
+        per_seed_all = merged[merged["subject"] == "all"]
+        sub = merged[(merged["subject"] != "all") & (merged["protocol"] != "pooled")]
+        if len(sub):
+            keys = [c for c in [*on, "lambda_cls", "predictor"] if c != "subject"]
+            sub = sub.groupby(keys, dropna=False)[["delta_window", "delta_trial"]].mean()
+            sub = sub.reset_index().assign(subject="mean")
+        return pd.concat([per_seed_all, sub], ignore_index=True)
+    return merged[merged["subject"] != "all"]
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table, as lines."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return lines
+
+
+def _config(row) -> str:
+    """The Stage 1 configuration of a row (``"λ=0.1, rope"``; empty without Stage 1)."""
+    if row["pretrain"] != "yes":
+        return ""
+    return f"λ={row['lambda_cls']}, {row['predictor']}"
+
+
+def make_report(results_csv, out_dir=None) -> Path:
+    """Write ``report.md`` and ``gains.png`` from a benchmark results file.
+
+    Parameters
+    ----------
+    results_csv : path-like
+        A ``results.csv`` written by :func:`run_benchmark` (or by hand with
+        the same columns; ``lambda_cls``/``predictor``/``budget`` are
+        optional).
+    out_dir : path-like, optional
+        Where to write (default: the CSV's folder).
+
+    Returns
+    -------
+    Path
+        The report's path.
+    """
+    results_csv = Path(results_csv)
+    out_dir = Path(out_dir) if out_dir is not None else results_csv.parent
+    out_dir.mkdir(parents=True, exist_ok=True)
+    frame = _read_results(results_csv)
+    for col, default in [("lambda_cls", NA), ("predictor", NA), ("budget", "")]:
+        if col not in frame:
+            frame[col] = default
+        frame[col] = frame[col].fillna(default).astype(str)
+    frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor"]] = NA
+    frame["subject"] = frame["subject"].astype(str)
+    frame["seed"] = frame["seed"].astype(int)
+
+    lines = [
+        "# skeegvid benchmark report",
+        "",
+        f"Source: `{results_csv}` ({len(frame)} rows). Accuracies in %, mean ± sd over "
+        "seeds (sample sd). *Window* = every 1-s window decided alone (the study's level, "
+        "SPEC §9); *trial* = the trial's windows' mean log-probability (skeegvid's addition; "
+        "`tsrl`/`csp` decide on the whole trial and have no window level, `tsrl-win`/"
+        "`csp-win` are fitted on 1-s windows). "
+        "The study's numbers (SPEC §11) are window-level, from its own runs (patience 100, up "
+        "to 10,000 epochs on a GPU); budgets differ, so compare with care. Study values "
+        "written `a (= b + g)` are derived from the study's plain-backbone number and its "
+        "reported Stage 1 gain.",
+        "",
+    ]
+    if frame.empty:
+        lines.append("No results yet.")
+    per_seed = _per_seed(frame) if not frame.empty else pd.DataFrame()
+    seed_pairs = _paired(frame, "seed") if not frame.empty else pd.DataFrame()
+    subj_pairs = _paired(frame, "subject") if not frame.empty else pd.DataFrame()
+
+    for (dataset, protocol, budget), block in (
+        per_seed.groupby(["dataset", "protocol", "budget"], sort=False) if len(per_seed) else []
+    ):
+        lines += [
+            f"## {_PROTOCOL_TITLE.get(protocol, protocol)} — {dataset}"
+            + (f" (budget {budget})" if budget else ""),
+            "",
+        ]
+        rows = []
+        for keys, g in block.groupby(["model", "pretrain", "lambda_cls", "predictor"], sort=False):
+            model, pretrain = keys[0], keys[1]
+            info = {"pretrain": pretrain, "lambda_cls": keys[2], "predictor": keys[3]}
+            n_sub = g["n_subjects"].max() if "n_subjects" in g else np.nan
+            rows.append(
+                [
+                    model,
+                    {"yes": "yes", "no": "no"}.get(pretrain, "–"),
+                    _config(info),
+                    f"{len(g)}" + ("" if pd.isna(n_sub) else f" × {int(n_sub)} subj."),
+                    _pct(g["window_accuracy"]),
+                    _pct(g["trial_accuracy"]),
+                    study_reference(dataset, protocol, model, pretrain) or "–",
+                ]
+            )
+        lines += _table(
+            ["model", "Stage 1", "config", "seeds", "window acc", "trial acc", "study (window)"],
+            rows,
+        )
+        lines.append("")
+
+        # Paired Stage 1 change.
+        sp = (
+            seed_pairs[
+                (seed_pairs["dataset"] == dataset)
+                & (seed_pairs["protocol"] == protocol)
+                & (seed_pairs["budget"] == budget)
+            ]
+            if len(seed_pairs)
+            else seed_pairs
+        )
+        su = (
+            subj_pairs[
+                (subj_pairs["dataset"] == dataset)
+                & (subj_pairs["protocol"] == protocol)
+                & (subj_pairs["budget"] == budget)
+            ]
+            if len(subj_pairs)
+            else subj_pairs
+        )
+        if len(sp):
+            lines += ["### Stage 1 change (yes − no, same backbone, seed and subject; points)", ""]
+            rows = []
+            for (model, lam, pred), g in sp.groupby(
+                ["model", "lambda_cls", "predictor"], sort=False
+            ):
+                s = su[
+                    (su["model"] == model) & (su["lambda_cls"] == lam) & (su["predictor"] == pred)
+                ]
+                by_subject = s.groupby("subject")[["delta_window", "delta_trial"]].mean()
+                gain = study_gain(dataset, protocol, model)
+                per_seed_txt = ", ".join(
+                    f"{v * 100:+.2f}"
+                    for v in g.sort_values("seed")["delta_window"]
+                    if np.isfinite(v)
+                )
+                rows.append(
+                    [
+                        model,
+                        f"λ={lam}, {pred}",
+                        _pts(g["delta_window"]),
+                        _k_of_n(g["delta_window"]),
+                        _pts(g["delta_trial"]),
+                        _k_of_n(g["delta_trial"]),
+                        _k_of_n(s["delta_window"]),
+                        _k_of_n(by_subject["delta_window"]),
+                        _k_of_n(by_subject["delta_trial"]),
+                        per_seed_txt or "–",
+                        "–" if gain is None else f"{gain:+.2f}",
+                    ]
+                )
+            lines += _table(
+                [
+                    "backbone",
+                    "config",
+                    "Δ window",
+                    "seeds + (window)",
+                    "Δ trial",
+                    "seeds + (trial)",
+                    "seed×subject + (window)",
+                    "subjects + (window)",
+                    "subjects + (trial)",
+                    "Δ window per seed",
+                    "study Δ",
+                ],
+                rows,
+            )
+            lines += [
+                "",
+                "`k of n` counts positive paired changes: over seeds; over every "
+                "(seed, subject) pair; over subjects (change averaged over seeds).",
+                "",
+            ]
+
+        # Ablations: several lambda_cls or predictors for one backbone.
+        tlp = block[block["pretrain"] == "yes"]
+        for param, other in [("lambda_cls", "predictor"), ("predictor", "lambda_cls")]:
+            abl = tlp.groupby(["model", other]).filter(lambda g, p=param: g[p].nunique() > 1)
+            if abl.empty:
+                continue
+            lines += [f"### Ablation: {param}", ""]
+            rows = [
+                [m, o, v, str(len(g)), _pct(g["window_accuracy"]), _pct(g["trial_accuracy"])]
+                for (m, o, v), g in abl.groupby(["model", other, param], sort=False)
+            ]
+            lines += _table(["model", other, param, "seeds", "window acc", "trial acc"], rows)
+            lines.append("")
+
+    fig_path = out_dir / "gains.png"
+    _plot_gains(seed_pairs, fig_path)
+    lines += [
+        "## Figure",
+        "",
+        f"![Stage 1 gains per backbone]({fig_path.name})",
+        "",
+        "Per-seed paired Stage 1 change (points) per backbone, window (blue) and trial "
+        "(orange) level; bars are means, black diamonds the study's gain.",
+        "",
+    ]
+    report = out_dir / "report.md"
+    report.write_text("\n".join(lines))
+    return report
+
+
+def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
+    """Draw the per-seed paired Stage 1 changes per backbone into ``path`` (PNG).
+
+    A :class:`matplotlib.figure.Figure` is used directly (no pyplot), so the
+    backend of the calling process is not touched.
+
+    Parameters
+    ----------
+    pairs : DataFrame
+        The seed-level pairs of :func:`_paired`.
+    path : Path
+        Where to save the figure.
+    """
+    from matplotlib.figure import Figure
+
+    groups = (
+        list(pairs.groupby(["dataset", "protocol", "budget"], sort=False)) if len(pairs) else []
+    )
+    fig = Figure(figsize=(4.5 * max(1, len(groups)), 3.6))
+    axes = fig.subplots(1, max(1, len(groups)), squeeze=False)
+    if not groups:
+        axes[0, 0].text(0.5, 0.5, "no paired runs yet", ha="center", va="center")
+        axes[0, 0].set_axis_off()
+    for ax, ((dataset, protocol, _), g) in zip(axes[0], groups, strict=False):
+        g = (
+            g[(g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")]
+            if ((g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")).any()
+            else g
+        )
+        models = list(dict.fromkeys(g["model"]))
+        for i, model in enumerate(models):
+            m = g[g["model"] == model]
+            for offset, lvl, color in [
+                (-0.15, "window", "tab:blue"),
+                (0.15, "trial", "tab:orange"),
+            ]:
+                vals = m[f"delta_{lvl}"].to_numpy(dtype=float) * 100
+                vals = vals[np.isfinite(vals)]
+                if len(vals):
+                    ax.bar(i + offset, vals.mean(), width=0.28, color=color, alpha=0.35)
+                    ax.scatter(np.full(len(vals), i + offset), vals, color=color, s=14, zorder=3)
+            gain = study_gain(dataset, protocol, model)
+            if gain is not None:
+                ax.scatter([i], [gain], marker="D", color="black", s=24, zorder=4)
+        ax.axhline(0, color="grey", lw=0.8)
+        ax.set_xticks(range(len(models)), models, rotation=30)
+        ax.set_ylabel("Stage 1 change (points)")
+        ax.set_title(f"{dataset} {protocol}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)

@@ -1,0 +1,107 @@
+"""The benchmark's results file: its columns, the run key, reading and appending.
+
+``<out>/results.csv`` holds one row per protocol row (:data:`RESULT_COLUMNS`
+of :mod:`~skeegvid.evaluation.protocols`, then :data:`EXTRA_COLUMNS`); rows
+are appended as each run ends, and ``results.json`` mirrors the file. The
+runner skips a run whose :data:`KEY` is already in the file (resume); the
+report reads the same file. Each runner call also appends its arguments and
+the machine to ``<out>/invocations.jsonl``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pandas as pd
+
+from .protocols import RESULT_COLUMNS
+
+__all__ = ["EXTRA_COLUMNS", "KEY", "NA"]
+
+#: The columns that identify one run (a finished run is skipped on resume).
+KEY = [
+    "dataset",
+    "protocol",
+    "model",
+    "pretrain",
+    "seed",
+    "lambda_cls",
+    "predictor",
+    "fold",
+    "budget",
+]
+#: Columns the runner adds after :data:`RESULT_COLUMNS`.
+EXTRA_COLUMNS = ["lambda_cls", "predictor", "fold", "budget", "max_epochs", "patience", "device"]
+#: Placeholder of ``lambda_cls``/``predictor`` where they do not apply.
+NA = "-"
+
+
+def _fmt_lambda(value) -> str:
+    """``lambda_cls`` as written in the file (``"0.1"``; :data:`NA` stays)."""
+    return NA if value is None or value == NA else f"{float(value):g}"
+
+
+def _read_results(path: Path) -> pd.DataFrame:
+    """Every row of a results file (an empty frame with the columns if there is none)."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return pd.DataFrame(columns=[*RESULT_COLUMNS, *EXTRA_COLUMNS])
+    # keep_default_na=False: "n/a" (the anchors' pretrain label) must stay a string.
+    return pd.read_csv(
+        path,
+        dtype={"subject": str, "fold": str, "lambda_cls": str, "predictor": str, "pretrain": str},
+        keep_default_na=False,
+        na_values=[""],
+    )
+
+
+def _done_keys(frame: pd.DataFrame) -> set[tuple[str, ...]]:
+    """The :data:`KEY` of every run in ``frame``, as tuples of strings."""
+    if frame.empty:
+        return set()
+    return {tuple(str(v) for v in row) for row in frame[KEY].itertuples(index=False)}
+
+
+def _append(path: Path, rows: pd.DataFrame) -> None:
+    """Append ``rows`` to the CSV (header only for a new file) and rewrite its JSON mirror."""
+    columns = [*RESULT_COLUMNS, *EXTRA_COLUMNS]
+    rows = rows.reindex(columns=columns)
+    new = not path.is_file() or path.stat().st_size == 0
+    rows.to_csv(path, mode="a", header=new, index=False)
+    everything = _read_results(path)
+    everything.to_json(path.with_suffix(".json"), orient="records", indent=1)
+
+
+def _machine() -> dict:
+    """Host, platform, CPU and torch/CUDA versions, recorded with each invocation."""
+    info = {
+        "host": platform.node(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
+    try:
+        import torch
+
+        info["torch"] = torch.__version__
+        info["cuda"] = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    except Exception:  # pragma: no cover - torch always installed here
+        pass
+    return info
+
+
+def _log_invocation(path: Path, fields: dict) -> None:
+    """Append one JSON line: the time, ``sys.argv``, ``fields`` and :func:`_machine`."""
+    record = {
+        "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "argv": sys.argv,
+        **fields,
+        "machine": _machine(),
+    }
+    with open(path, "a") as fh:
+        fh.write(json.dumps(record) + "\n")

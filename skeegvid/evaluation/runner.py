@@ -1,0 +1,395 @@
+"""The benchmark runner behind ``skeegvid benchmark``: the model grid and its runs (SPEC §9–§10).
+
+:func:`run_benchmark` runs the grid models x Stage 1 {yes, no} x seeds (x
+``lambda_cls`` x predictor for the ablations) under one protocol, plus the
+classical anchors, and appends each run's rows to ``<out>/results.csv`` as
+soon as it ends (``results.json`` mirrors it). A run whose key is already in
+the file is skipped, so an interrupted benchmark resumes where it stopped.
+
+Run key: ``(dataset, protocol, model, pretrain, seed, lambda_cls, predictor,
+fold, budget)``; ``fold`` is ``"all"`` for the pooled protocol and the
+subject (the held-out one for LOSO) otherwise, so within-subject and LOSO
+resume per subject.
+
+Budgets (SPEC §10 is ``"paper"``):
+
+=========  ==========  ========  =============  ===============================
+budget     max_epochs  patience  default seeds  meant for
+=========  ==========  ========  =============  ===============================
+quick      30          10        0, 1, 2        a 2-core CPU (hours, not days)
+paper      10,000      100       0 .. 4         the study's policy, on a GPU
+=========  ==========  ========  =============  ===============================
+
+Both stages use the budget's cap and patience; early stopping watches the
+validation loss on 20 % of the TRAINING events and restores the best epoch.
+
+The results file's format is :mod:`~skeegvid.evaluation.results`;
+:func:`~skeegvid.evaluation.report.make_report` turns it into ``report.md``
+and ``gains.png``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import pandas as pd
+
+from .data import _resolve_dataset, load_dataset
+from .protocols import leave_one_subject_out, pooled_cross_session, within_subject
+from .results import NA, _append, _done_keys, _fmt_lambda, _log_invocation, _read_results
+
+__all__ = [
+    "ANCHORS",
+    "BUDGETS",
+    "DEFAULT_MODELS",
+    "NETWORKS",
+    "PROTOCOLS",
+    "make_estimator",
+    "run_benchmark",
+]
+
+#: Benchmark model name -> backbone name accepted by the estimators.
+NETWORKS = {
+    "eegnet": "EEGNetv4",
+    "deep4": "deep4",
+    "conformer": "conformer",
+    "shallow": "shallow",
+    "eegvid": "eegvid",
+}
+#: Classical anchors: ``tsrl``/``csp`` fit whole trials (trial level only);
+#: ``tsrl-win``/``csp-win`` fit every 1-s window as a trial (window and trial level).
+ANCHORS = ("tsrl", "csp", "tsrl-win", "csp-win")
+DEFAULT_MODELS = (*NETWORKS, *ANCHORS)
+
+#: Training caps per budget.
+BUDGETS = {
+    "quick": {"max_epochs": 30, "patience": 10, "seeds": (0, 1, 2)},
+    "paper": {"max_epochs": 10_000, "patience": 100, "seeds": (0, 1, 2, 3, 4)},
+}
+#: Protocol name -> protocol function.
+PROTOCOLS = {
+    "pooled": pooled_cross_session,
+    "within": within_subject,
+    "loso": leave_one_subject_out,
+}
+
+
+# -- estimators ------------------------------------------------------------------------
+def make_estimator(
+    model: str,
+    *,
+    pretrain: bool,
+    seed: int,
+    sfreq: float,
+    budget: str = "quick",
+    device: str = "cpu",
+    lambda_cls: float = 0.1,
+    predictor: str = "rope",
+    grid_shape=None,
+    max_epochs: int | None = None,
+    patience: int | None = None,
+    verbose: int = 0,
+    **params,
+):
+    """The Pipeline of one benchmark run (preprocessing inside, fitted on training data).
+
+    Parameters
+    ----------
+    model : str
+        A key of :data:`NETWORKS` or one of :data:`ANCHORS`.
+    pretrain : bool
+        Run Stage 1 (a :class:`~skeegvid.TLPPretrainer` with ``lambda_cls``
+        and ``predictor``, reachable as
+        ``classifier__pretrain__lambda_cls``) before Stage 2. Ignored by the
+        anchors.
+    seed : int
+        ``random_state`` of both stages (split, initialisation, shuffling).
+    sfreq : float
+        Sampling rate; windows are 1 s (``sfreq`` samples).
+    budget : {"quick", "paper"}
+    device : str
+    lambda_cls : float
+    predictor : {"rope", "lstm", "gru", "transformer"}
+    grid_shape : (int, int), optional
+        Passed to :class:`~skeegvid.EEGVIDClassifier` (coordinate loss on).
+    max_epochs, patience : int, optional
+        Override the budget's.
+    verbose : int
+        skorch's epoch log.
+    **params
+        Extra parameters of :class:`~skeegvid.EEGVIDClassifier` (and of the
+        pretrainer where it has them), e.g. ``batch_size``.
+
+    Returns
+    -------
+    sklearn.pipeline.Pipeline
+        Steps ``"preprocessing"`` and ``"classifier"``.
+    """
+    from sklearn.pipeline import Pipeline
+
+    from .baselines import make_csp_lda, make_ts_lr
+
+    window = int(round(sfreq))
+    if model in ANCHORS:
+        make = make_ts_lr if model.startswith("tsrl") else make_csp_lda
+        return make(sfreq, window_size=window if model.endswith("-win") else None)
+    if model not in NETWORKS:
+        raise ValueError(f"Unknown model {model!r}; choose from {list(NETWORKS) + list(ANCHORS)}.")
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}.")
+    from ..classifier import EEGVIDClassifier
+    from ..preprocessing import make_preprocessing
+    from ..pretrain import TLPPretrainer
+
+    caps = {
+        "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
+        "patience": int(patience or BUDGETS[budget]["patience"]),
+    }
+    common = dict(
+        sfreq=float(sfreq),
+        window_size=window,
+        device=device,
+        random_state=seed,
+        verbose=verbose,
+        **caps,
+    )
+    stage1 = False
+    if pretrain:
+        shared = {k: v for k, v in params.items() if k in TLPPretrainer().get_params()}
+        stage1 = TLPPretrainer(
+            NETWORKS[model], lambda_cls=float(lambda_cls), predictor=predictor, **common, **shared
+        )
+    clf = EEGVIDClassifier(
+        NETWORKS[model], pretrain=stage1, grid_shape=grid_shape, **common, **params
+    )
+    return Pipeline([("preprocessing", make_preprocessing(float(sfreq))), ("classifier", clf)])
+
+
+# -- arguments ---------------------------------------------------------------------------
+def _parse_ints(text) -> list[int] | None:
+    """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"1,3,5-6"`` -> [1, 3, 5, 6]; None stays None."""
+    if text is None or isinstance(text, list | tuple):
+        return None if text is None else [int(v) for v in text]
+    out: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part[1:]:
+            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
+            out.extend(range(int(lo), int(hi) + 1))
+        else:
+            out.append(int(part))
+    return out
+
+
+def _parse_list(text, cast=str) -> list | None:
+    """``"a,b"`` -> ``["a", "b"]`` (each item through ``cast``); a list is cast; None stays."""
+    if text is None or isinstance(text, list | tuple):
+        return None if text is None else [cast(v) for v in text]
+    return [cast(v.strip()) for v in str(text).split(",") if v.strip()]
+
+
+# -- runner --------------------------------------------------------------------------
+def _plan(models, pretrain, seeds, lambdas, predictors, folds):
+    """Runs in order: per seed, per model, the plain run then its Stage 1 variants."""
+    modes = {"both": ("no", "yes"), "yes": ("yes",), "no": ("no",)}[pretrain]
+    for seed in seeds:
+        for model in models:
+            for fold in folds:
+                if model in ANCHORS:
+                    yield model, "n/a", seed, NA, NA, fold
+                    continue
+                for mode in modes:
+                    if mode == "no":
+                        yield model, "no", seed, NA, NA, fold
+                    else:
+                        for lam in lambdas:
+                            for pred in predictors:
+                                yield model, "yes", seed, _fmt_lambda(lam), pred, fold
+
+
+def run_benchmark(
+    dataset="bciciv2b",
+    protocol: str = "pooled",
+    *,
+    models=DEFAULT_MODELS,
+    pretrain: str = "both",
+    seeds=None,
+    budget: str = "quick",
+    out="skeegvid-benchmark",
+    device: str = "cpu",
+    subjects=None,
+    lambda_cls=None,
+    predictor=None,
+    max_epochs: int | None = None,
+    patience: int | None = None,
+    data_path=None,
+    sfreq: float | None = None,
+    estimator_params: dict | None = None,
+    verbose: bool = True,
+    raise_errors: bool = False,
+) -> pd.DataFrame:
+    """Run (or resume) a benchmark grid and append its rows to ``<out>/results.csv``.
+
+    Parameters
+    ----------
+    dataset : {"bciciv2b", "sim"} or dataset object
+        ``"bciciv2b"``: the local BCI IV-2b export
+        (:class:`~skeegvid.datasets.BCIIV2bLocal`, ``data_path`` or
+        ``SKEEGVID_DATA``); ``"sim"``: 3 simulated VIG-48 subjects x 3 days.
+        Any dataset :func:`~skeegvid.evaluation.data.load_dataset` accepts works
+        too (then pass ``sfreq`` unless it is a Bunch with ``sfreq``).
+    protocol : {"pooled", "within", "loso"}
+    models : list of str
+        Network names (:data:`NETWORKS`) and anchors (:data:`ANCHORS`).
+    pretrain : {"both", "yes", "no"}
+        Which Stage 1 settings to run for the networks.
+    seeds : list of int or str, optional
+        E.g. ``"0-4"``; default the budget's seeds.
+    budget : {"quick", "paper"}
+    out : path-like
+        Output folder (created).
+    device : str
+    subjects : list of int or str, optional
+        Pooled/within: the subjects used. LOSO: the subjects held out in
+        turn (the training pool is always every other subject).
+    lambda_cls : list of float, optional
+        Stage 1 guidance weights (default ``[0.1]``); several = ablation.
+    predictor : list of str, optional
+        Stage 1 predictors (default ``["rope"]``); several = ablation.
+    max_epochs, patience : int, optional
+        Override the budget's caps (recorded in the results).
+    estimator_params : dict, optional
+        Extra :class:`~skeegvid.EEGVIDClassifier` parameters.
+    verbose : bool
+        One line per run.
+    raise_errors : bool
+        Stop at the first failing run (default: log it to ``errors.log``,
+        go on; it is retried on the next call).
+
+    Returns
+    -------
+    DataFrame
+        Every row of ``results.csv`` (old and new).
+    """
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {list(PROTOCOLS)}, got {protocol!r}.")
+    if pretrain not in ("both", "yes", "no"):
+        raise ValueError(f"pretrain must be 'both', 'yes' or 'no', got {pretrain!r}.")
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}.")
+    models = _parse_list(models) or list(DEFAULT_MODELS)
+    unknown = [m for m in models if m not in NETWORKS and m not in ANCHORS]
+    if unknown:
+        raise ValueError(f"Unknown models {unknown}; choose from {list(DEFAULT_MODELS)}.")
+    seeds = _parse_ints(seeds) or list(BUDGETS[budget]["seeds"])
+    subjects = _parse_ints(subjects)
+    lambdas = _parse_list(lambda_cls, float) or [0.1]
+    predictors = _parse_list(predictor) or ["rope"]
+    caps = {
+        "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
+        "patience": int(patience or BUDGETS[budget]["patience"]),
+    }
+
+    data, name, sfreq, grid = _resolve_dataset(dataset, data_path, sfreq)
+    X, y, meta, _ = load_dataset(data, None if protocol == "loso" else subjects)
+    loaded = (X, y, meta, name)  # load once, reuse for every run
+    all_subjects = sorted(pd.unique(meta["subject"]).tolist())
+    if protocol == "pooled":
+        folds = ["all"]
+    elif subjects is not None and protocol == "loso":
+        folds = list(subjects)
+    else:
+        folds = all_subjects
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = out / "results.csv"
+    _log_invocation(
+        out / "invocations.jsonl",
+        {
+            "dataset": name,
+            "protocol": protocol,
+            "models": models,
+            "pretrain": pretrain,
+            "seeds": seeds,
+            "budget": budget,
+            **caps,
+            "device": device,
+            "subjects": subjects,
+            "lambda_cls": lambdas,
+            "predictor": predictors,
+        },
+    )
+
+    done = _done_keys(_read_results(csv))
+    plan = list(_plan(models, pretrain, seeds, lambdas, predictors, folds))
+    todo = [
+        run
+        for run in plan
+        if (name, protocol, run[0], run[1], str(run[2]), run[3], run[4], str(run[5]), budget)
+        not in done
+    ]
+    log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if verbose else (lambda msg: None)
+    log(
+        f"skeegvid benchmark: {len(plan)} runs, {len(plan) - len(todo)} already in {csv}, "
+        f"{len(todo)} to go ({name}, {protocol}, budget {budget}: max_epochs "
+        f"{caps['max_epochs']}, patience {caps['patience']})."
+    )
+
+    func = PROTOCOLS[protocol]
+    for i, (model, mode, seed, lam, pred, fold) in enumerate(todo, 1):
+        label = (
+            f"[{i}/{len(todo)}] {protocol} {model} pretrain={mode}"
+            + (f" lambda_cls={lam} predictor={pred}" if mode == "yes" else "")
+            + f" seed={seed}"
+            + ("" if fold == "all" else f" subject={fold}")
+        )
+        log(label + " ...")
+
+        def factory(s, model=model, mode=mode, lam=lam, pred=pred):
+            return make_estimator(
+                model,
+                pretrain=mode == "yes",
+                seed=s,
+                sfreq=sfreq,
+                budget=budget,
+                device=device,
+                lambda_cls=0.1 if lam == NA else float(lam),
+                predictor="rope" if pred == NA else pred,
+                grid_shape=grid,
+                **caps,
+                **(estimator_params or {}),
+            )
+
+        kwargs = {"seeds": [seed], "model_name": model, "pretrain_label": mode, "verbose": False}
+        if protocol == "loso":
+            kwargs["subjects"], kwargs["held_out"] = None, [fold]
+        elif protocol == "within":
+            kwargs["subjects"] = [fold]
+        start = time.perf_counter()
+        try:
+            rows = func(loaded, factory, **kwargs)
+        except Exception as err:
+            if raise_errors:
+                raise
+            with open(out / "errors.log", "a") as fh:
+                fh.write(f"{label}\n{traceback.format_exc()}\n")
+            log(f"    FAILED ({type(err).__name__}: {err}); logged to {out / 'errors.log'}")
+            continue
+        rows = rows.assign(
+            lambda_cls=lam, predictor=pred, fold=str(fold), budget=budget, device=device, **caps
+        )
+        _append(csv, rows)
+        first = rows.iloc[0]
+        win = first["window_accuracy"]
+        log(
+            f"    window acc {'-' if pd.isna(win) else f'{win:.4f}'}, trial acc "
+            f"{first['trial_accuracy']:.4f}, fit {first['fit_time']:.1f} s, "
+            f"total {time.perf_counter() - start:.1f} s"
+        )
+    return _read_results(csv)

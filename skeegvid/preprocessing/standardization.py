@@ -1,0 +1,93 @@
+"""Step 5 of the study's preprocessing (SPEC §3): per-channel standardisation.
+
+The only step that learns from its training data: the statistics come from the
+trials given to ``fit`` and are applied unchanged to validation and test data.
+"""
+
+from __future__ import annotations
+
+from numbers import Real
+
+import numpy as np
+
+from ._trials import _TrialTransformer
+
+__all__ = ["ChannelStandardizer"]
+
+
+class ChannelStandardizer(_TrialTransformer):
+    """Standardise each channel with statistics of the training trials.
+
+    ``fit`` computes each channel's mean and standard deviation over all trials
+    and samples (ragged trials weigh by their length); ``transform`` applies
+    ``(x - mean_) / scale_`` unchanged, so validation and test data never feed
+    the statistics (SPEC §2).
+
+    Parameters
+    ----------
+    eps : float, default=1e-8
+        Floor of ``scale_``: a channel whose standard deviation is below
+        ``eps`` (flat) is divided by ``eps`` instead of by ~0. A floor rather
+        than ``std + eps`` keeps ordinary channels exactly at unit variance
+        even for data in Volts (std ~1e-5).
+
+    Attributes
+    ----------
+    mean_ : ndarray of shape (n_chans,)
+        Per-channel mean of the training data.
+    scale_ : ndarray of shape (n_chans,)
+        Per-channel standard deviation of the training data, at least ``eps``.
+    n_chans_ : int
+        Number of channels seen in ``fit``.
+    n_samples_seen_ : int
+        Number of time samples per channel used (all trials together).
+    """
+
+    def __init__(self, eps: float = 1e-8):
+        self.eps = eps
+
+    def fit(self, X, y=None) -> ChannelStandardizer:
+        """Compute the per-channel mean and standard deviation.
+
+        Parameters
+        ----------
+        X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Finite training trials.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : ChannelStandardizer
+        """
+        if not isinstance(self.eps, Real) or not np.isfinite(self.eps) or self.eps < 0:
+            raise ValueError(f"eps must be a non-negative number, got {self.eps!r}.")
+        trials = self._validate(X, fitted=False)
+        values = trials.data if trials.ragged else [trials.data]
+        # Two passes (mean, then squared deviations) for numerical accuracy.
+        n = sum(v.shape[-1] * (v.shape[0] if v.ndim == 3 else 1) for v in values)
+        axes = lambda v: (0, 2) if v.ndim == 3 else 1  # noqa: E731
+        mean = sum(v.sum(axis=axes(v)) for v in values) / n
+        var = sum(((v - mean[:, None]) ** 2).sum(axis=axes(v)) for v in values) / n
+        self.mean_ = mean
+        self.scale_ = np.maximum(np.sqrt(var), float(self.eps))
+        self.n_chans_ = trials.n_chans
+        self.n_samples_seen_ = int(n)
+        return self
+
+    def transform(self, X):
+        """Standardise ``X`` per channel: ``(X - mean_) / scale_``.
+
+        Parameters
+        ----------
+        X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Finite trials with the channels seen in ``fit``.
+
+        Returns
+        -------
+        X_standardized : ndarray or list of ndarrays
+            New float64 trials of the same shapes (Epochs give a 3-D array).
+        """
+        trials = self._validate(X, fitted=True)
+        mean, scale = self.mean_[:, None], self.scale_[:, None]
+        return trials.wrap(trials.map(lambda x: (x - mean) / scale))

@@ -1,0 +1,1 @@
+"""Tests of :mod:`skeegvid.evaluation`, one file per module."""

@@ -1,0 +1,46 @@
+"""The benchmark report: tables, the study's numbers, paired Stage 1 changes, the figure."""
+
+from __future__ import annotations
+
+import matplotlib
+
+from skeegvid.evaluation.report import make_report
+
+
+def _line(text, *starts):
+    return [ln for ln in text.splitlines() if all(s in ln for s in starts)]
+
+
+def test_report_numbers_and_k_of_n(results_csv, tmp_path):
+    report = make_report(results_csv, tmp_path / "report")
+    text = report.read_text()
+    assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
+    # main table: mean ± sd over seeds next to the study's numbers
+    (plain,) = _line(text, "| eegnet | no |")
+    assert "71.00 ± 1.00" in plain and "75.00 ± 0.00" in plain and "70.01 ± 0.19" in plain
+    (tlp,) = _line(text, "| eegnet | yes |")
+    assert "72.00 ± 2.00" in tlp and "77.33 ± 3.06" in tlp and "76.42 (= 70.01 + 6.41)" in tlp
+    (anchor,) = _line(text, "| tsrl |")
+    assert "71.60" in anchor and "| – |" in anchor
+    # paired Stage 1 change: window deltas +2, +3, -2 points
+    (gain,) = _line(text, "| eegnet | λ=0.1, rope |")
+    cells = [c.strip() for c in gain.strip("|").split("|")]
+    assert cells[2] == "+1.00 ± 2.65" and cells[3] == "2 of 3"  # window, over seeds
+    assert cells[4] == "+2.33 ± 3.06" and cells[5] == "2 of 3"  # trial, over seeds
+    assert cells[6] == "4 of 6"  # (seed, subject) pairs, window
+    assert cells[7] == "2 of 2"  # subjects (averaged over seeds), window
+    assert cells[9] == "+2.00, +3.00, -2.00" and cells[10] == "+6.41"
+    # subject-wise protocol: mean over subjects, study's TLP number and gain
+    (within,) = _line(text, "| eegvid | yes |")
+    assert "66.00 ± 0.00" in within and "73.18" in within
+    (within_gain,) = _line(text, "| eegvid | λ=0.1, rope |")
+    assert "+6.00 ± 0.00" in within_gain and "+6.31" in within_gain
+
+
+def test_report_leaves_the_matplotlib_backend_alone(results_csv, tmp_path, monkeypatch):
+    def no_backend_switch(*args, **kwargs):
+        raise AssertionError("the report must not switch the matplotlib backend")
+
+    monkeypatch.setattr(matplotlib, "use", no_backend_switch)
+    make_report(results_csv, tmp_path)
+    assert (tmp_path / "gains.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
