@@ -176,6 +176,8 @@ class ContextEstimatorMixin:
         self.train_events_, self.val_events_ = train_events, val_events
         self.module_ = net.module_
         self.history_ = net.history
+        self.n_epochs_ = len(net.history)
+        self.selected_epoch_ = _selected_epoch(net)
 
     # -- inference ---------------------------------------------------------------
     def _forward_all(self, module, bank: np.ndarray, counts: np.ndarray, keys, n_events_batch):
@@ -278,6 +280,20 @@ class ContextEstimatorMixin:
             if isinstance(value, _PickledModule):
                 state[name] = load_module(value.payload)
         self.__dict__.update(state)
+
+
+def _selected_epoch(net) -> int:
+    """The epoch whose weights the net holds after ``fit``.
+
+    skorch's EarlyStopping with ``load_best`` restores its ``best_epoch_`` at
+    the end of training; otherwise the weights are the last epoch's.
+    """
+    from skorch.callbacks import EarlyStopping
+
+    for _, callback in net.callbacks_:
+        if isinstance(callback, EarlyStopping) and callback.load_best:
+            return int(callback.best_epoch_)
+    return int(net.history[-1, "epoch"])
 
 
 class _PickledModule:

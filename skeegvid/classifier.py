@@ -108,6 +108,9 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         The fitted Stage 2 network (``TLPDecoder`` or ``WindowClassifier``).
     history_ : skorch.History
         Stage 2 history (Stage 1's is ``pretrainer_.history_``).
+    selected_epoch_, n_epochs_ : int
+        The Stage 2 epoch whose weights ``module_`` holds, and the epochs run
+        (Stage 1's are on ``pretrainer_``).
     input_center_, input_scale_ : ndarray of shape (n_chans,)
         The fitted input scaling.
     stages_ : list of str

@@ -15,7 +15,19 @@ from .validation import check_labels, to_windows
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 
 #: Loss terms of Stage 1 logged in the history (``train_<term>``, ``valid_<term>``).
-STAGE1_TERMS = ["latent_mse", "latent_cos", "cls", "aux_acc"]
+STAGE1_TERMS = [
+    "latent_mse",
+    "latent_cos",
+    "latent_nmse",
+    "online_var",
+    "target_var",
+    "online_pr",
+    "target_pr",
+    "cls",
+    "aux_acc",
+]
+#: The terms logged without labels (``y=None``).
+_UNLABELED_TERMS = [t for t in STAGE1_TERMS if t not in ("cls", "aux_acc")]
 
 
 class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
@@ -100,8 +112,18 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         layer), ``target_encoder_`` (EMA copy), ``intent_`` and ``predictor_``
         are views of its parts.
     history_ : skorch.History
-        Per-epoch losses: ``train_loss``, ``valid_loss`` and every term
-        (``train_latent_mse``, ``train_latent_cos``, ``train_cls``, …).
+        Per epoch: ``train_loss``, ``valid_loss``, every term
+        (``train_latent_mse``, ``train_latent_cos``, ``train_cls``, …) and the
+        latent diagnostics: ``*_latent_nmse`` (the MSE divided by the target's
+        variance, comparable across epochs, unlike the raw MSE whose scale
+        drifts with the EMA target), ``*_online_var`` / ``*_target_var`` and
+        ``*_online_pr`` / ``*_target_pr`` (participation ratios; near 1 means
+        the latents collapsed).
+    selected_epoch_ : int
+        The epoch whose weights ``module_`` holds (the best validation loss
+        when early stopping restored it, else the last epoch).
+    n_epochs_ : int
+        Epochs run.
     classes_ : ndarray
         Labels seen in ``fit`` (empty when ``y`` is None).
     n_chans_, window_size_, sfreq_ : int, int, float or None
@@ -312,7 +334,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 train_events,
                 val_events,
                 include_last=False,
-                terms=STAGE1_TERMS if n_outputs else STAGE1_TERMS[:2],
+                terms=STAGE1_TERMS if n_outputs else _UNLABELED_TERMS,
                 ema_decay=self.ema_decay,
                 batch_counts=counts[train_events] - 1,
                 lambda_latent=self.lambda_latent,

@@ -238,3 +238,29 @@ def test_single_window_trials_raise():
     X, y = planted_trials(n_trials=12, n_windows=1)
     with pytest.raises(ValueError, match="at least 2 windows"):
         TLPPretrainer("EEGNetv4", max_epochs=1, **FAST).fit(X, y)
+
+
+def test_history_records_latent_diagnostics_and_the_selected_epoch():
+    X, y = planted_trials(n_trials=40, seed=4, strength=1.5)
+    pre = TLPPretrainer("EEGNetv4", max_epochs=4, patience=2, random_state=0, **FAST).fit(X, y)
+    for prefix in ("train", "valid"):
+        for term in ("latent_nmse", "online_var", "target_var", "online_pr", "target_pr"):
+            values = np.asarray(pre.history_[:, f"{prefix}_{term}"], dtype=float)
+            assert len(values) == pre.n_epochs_ and np.all(np.isfinite(values)), term
+    # A participation ratio lies between 1 and the latent width (16 here).
+    assert np.all(1.0 <= np.asarray(pre.history_[:, "valid_online_pr"]))
+    assert np.all(np.asarray(pre.history_[:, "valid_online_pr"]) <= 16.0)
+    valid = np.asarray(pre.history_[:, "valid_loss"])
+    # EarlyStopping(load_best) restored its best epoch (up to its 1e-4 threshold).
+    assert 1 <= pre.selected_epoch_ <= pre.n_epochs_
+    assert valid[pre.selected_epoch_ - 1] <= valid.min() * (1 + 1e-3)
+
+
+def test_participation_ratio_detects_collapse():
+    from skeegvid.nn.diagnostics import participation_ratio
+
+    torch.manual_seed(0)
+    spread = torch.randn(64, 8)
+    collapsed = torch.randn(64, 1) * torch.ones(1, 8) + 1e-4 * torch.randn(64, 8)
+    assert participation_ratio(spread) > 6.0
+    assert participation_ratio(collapsed) < 1.1

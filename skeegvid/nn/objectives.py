@@ -11,6 +11,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .diagnostics import latent_diagnostics
 from .losses import coordinate_loss, keep_loss, latent_prediction_loss
 
 __all__ = ["Stage1Criterion", "Stage2Criterion"]
@@ -18,6 +19,10 @@ __all__ = ["Stage1Criterion", "Stage2Criterion"]
 
 class Stage1Criterion(nn.Module):
     """``L_S1 = l_latent * MSE + l_cos * (1 - cos) + lambda_cls * CE(o_aux, h_t)``.
+
+    Besides the terms, the result holds the detached latent diagnostics of
+    :func:`~skeegvid.nn.diagnostics.latent_diagnostics` (scale-free error,
+    variance and participation ratio of the online and target latents).
 
     Parameters
     ----------
@@ -44,6 +49,8 @@ class Stage1Criterion(nn.Module):
             lambda_cos=self.lambda_cos,
         )
         result = {"latent_mse": parts["latent_mse"], "latent_cos": parts["latent_cos"]}
+        if "s_current" in out:  # detached, scale-free diagnostics (logged, never optimised)
+            result.update(latent_diagnostics(out["s_hat"], out["s_target"], out["s_current"]))
         aux = out.get("aux_logits")
         if aux is not None and y is not None and bool((y >= 0).all()):
             ce = F.cross_entropy(aux, y)
