@@ -14,7 +14,7 @@ import json
 import os
 import platform
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
@@ -98,7 +98,7 @@ def _machine() -> dict:
 def _log_invocation(path: Path, fields: dict) -> None:
     """Append one JSON line: the time, ``sys.argv``, ``fields`` and :func:`_machine`."""
     record = {
-        "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
         "argv": sys.argv,
         **fields,
         "machine": _machine(),
