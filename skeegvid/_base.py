@@ -50,7 +50,7 @@ class ContextEstimatorMixin:
     _modules_to_pickle: tuple[str, ...] = ("module_",)
 
     # -- input -----------------------------------------------------------------
-    def _resolve_window_size(self, sfreq: float | None) -> int:
+    def _resolve_window_size(self, sfreq: float | None, *, warn: bool = True) -> int:
         if self.window_size is not None:
             size = int(self.window_size)
             if size < 1:
@@ -58,12 +58,14 @@ class ContextEstimatorMixin:
             return size
         if sfreq is not None:
             return int(round(sfreq))  # one-second windows (SPEC §1)
-        warn_user(
-            f"{type(self).__name__}: the sampling rate is unknown (array input and sfreq=None), "
-            f"so windows are {DEFAULT_WINDOW_SIZE} samples, i.e. 1 s only at 250 Hz. Pass "
-            "sfreq= (e.g. 250 for BCI IV, 256 for Muse) or window_size= to set it.",
-            stacklevel=5,
-        )
+        if warn:
+            warn_user(
+                f"{type(self).__name__}: the sampling rate is unknown (array input and "
+                f"sfreq=None), so windows are {DEFAULT_WINDOW_SIZE} samples, i.e. 1 s only at "
+                "250 Hz. Pass sfreq= (e.g. 250 for BCI IV, 256 for Muse) or window_size= to "
+                "set it.",
+                stacklevel=5,
+            )
         return DEFAULT_WINDOW_SIZE
 
     def _validate_fit_input(self, X):
@@ -79,8 +81,12 @@ class ContextEstimatorMixin:
         check_window_length(info.n_times, info.n_chans, self.window_size_)
         return X, info
 
-    def _adopt_input_info(self, info) -> None:
-        """Set ``n_chans_``, ``window_size_``, ``sfreq_`` and ``ch_names_`` from ``info``."""
+    def _adopt_input_info(self, info, *, warn: bool = True) -> None:
+        """Set ``n_chans_``, ``window_size_``, ``sfreq_`` and ``ch_names_`` from ``info``.
+
+        ``warn=False`` when another estimator already validated the same data
+        and warned about an unknown sampling rate.
+        """
         sfreq = info.sfreq if info.sfreq is not None else self.sfreq
         if (
             info.sfreq is not None
@@ -90,7 +96,7 @@ class ContextEstimatorMixin:
             raise ValueError(
                 f"Epochs have sfreq={info.sfreq} Hz but the estimator was given sfreq={self.sfreq}."
             )
-        self.window_size_ = self._resolve_window_size(sfreq)
+        self.window_size_ = self._resolve_window_size(sfreq, warn=warn)
         self.n_chans_ = info.n_chans
         self.sfreq_ = sfreq
         self.ch_names_ = info.ch_names  # only Epochs carry them

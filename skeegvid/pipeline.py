@@ -43,8 +43,9 @@ def _final_has(name: str):
 def _routed(name: str):
     def method(self, X, *args, **kwargs):
         Xt = X
-        for _, _, transformer in self._iter(with_final=False):
-            Xt = transformer.transform(Xt)
+        for _, transformer in self.steps[:-1]:
+            if transformer is not None and transformer != "passthrough":
+                Xt = transformer.transform(Xt)
         return getattr(self._final_estimator, name)(Xt, *args, **kwargs)
 
     method.__name__ = name
@@ -88,6 +89,4 @@ def make_pipeline(*steps, memory=None, transform_input=None, verbose: bool = Fal
     WindowPipeline
     """
     named = _sklearn_make_pipeline(*steps).steps  # scikit-learn's automatic names
-    return WindowPipeline(
-        named, memory=memory, transform_input=transform_input, verbose=verbose
-    )
+    return WindowPipeline(named, memory=memory, transform_input=transform_input, verbose=verbose)

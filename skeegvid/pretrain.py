@@ -285,7 +285,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         samples; this pretrainer fits its own input scaling and split on them.
         """
         self._check_params()
-        self._adopt_input_info(info)
+        self._adopt_input_info(info, warn=False)  # the caller warned already
         if self.window_size_ != bank.shape[2]:
             raise ValueError(
                 f"The pretrainer cuts {self.window_size_}-sample windows, but the classifier "
