@@ -1,0 +1,250 @@
+"""The study's claims, tested on our runs: paired differences, intervals, signed ranks.
+
+Each claim compares two arms of a results file paired on ``(seed, subject)``:
+the same seed, split and test subject, so that the only difference is the
+arm. For each claim and level (window, trial) it reports the mean paired
+difference with a 95 % percentile-bootstrap interval over the pairs, the
+Wilcoxon signed-rank p-value over the same pairs, and how many pairs are
+positive. A claim is **held** when the window-level interval lies above 0,
+**not held** otherwise (with "opposite" when it lies below 0).
+
+The claims (SPEC §11):
+
+- Stage 1 helps each backbone (Stage 1 vs the plain backbone, and vs the
+  compute-matched plain backbone trained as many epochs as both stages);
+- latent prediction adds to the label guidance (full Stage 1 vs CE-only);
+- ``lambda_cls = 0.1`` beats 0;
+- LSTM / GRU / Transformer predictors still beat direct supervision;
+- the RoPE predictor is the best.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .results import KEY, NA
+from .study import study_gain
+
+__all__ = ["claim_rows", "claims_section", "paired_stats", "training_section"]
+
+#: Columns that pair two runs.
+PAIR_ON = ["dataset", "protocol", "budget", "model", "seed", "subject"]
+#: Study statements printed beside the claims that are not per-backbone gains.
+STUDY_TEXT = {
+    "lambda": "λ=0.1 beats 0 in 18 of 18 model–dataset pairs (EEG-VID 2b: 73.35 → 75.90)",
+    "predictor": "LSTM/GRU/Transformer beat direct supervision in 48 of 54 comparisons",
+    "rope": "RoPE best in 45 of 54 comparisons (mean +0.56 ± 0.63 points)",
+    "ce": "not reported (the study has no CE-only control)",
+    "matched": "not reported (the study has no compute-matched baseline)",
+}
+
+
+def paired_stats(deltas, *, n_boot: int = 10_000, seed: int = 0) -> dict:
+    """Summary of paired differences: mean, 95 % bootstrap interval, Wilcoxon p, k of n.
+
+    Parameters
+    ----------
+    deltas : array-like
+        One difference per pair (NaNs are dropped).
+    n_boot : int, default=10000
+        Bootstrap resamples of the pairs (percentile interval).
+    seed : int, default=0
+        Seed of the resampling, so a report is reproducible.
+
+    Returns
+    -------
+    dict
+        ``n``, ``k`` (positive pairs), ``mean``, ``low``, ``high``, ``p``
+        (two-sided Wilcoxon signed-rank; NaN with fewer than 2 non-zero pairs).
+    """
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(deltas, dtype=float)
+    d = d[np.isfinite(d)]
+    out = {"n": len(d), "k": int((d > 0).sum()), "mean": np.nan, "low": np.nan, "high": np.nan}
+    out["p"] = np.nan
+    if not len(d):
+        return out
+    out["mean"] = float(d.mean())
+    rng = np.random.default_rng(seed)
+    means = d[rng.integers(0, len(d), size=(n_boot, len(d)))].mean(axis=1)
+    out["low"], out["high"] = (float(v) for v in np.percentile(means, [2.5, 97.5]))
+    if np.count_nonzero(d) >= 2:
+        out["p"] = float(wilcoxon(d).pvalue)
+    return out
+
+
+def _arm(frame: pd.DataFrame, **match) -> pd.DataFrame:
+    mask = pd.Series(True, index=frame.index)
+    for column, value in match.items():
+        mask &= frame[column].astype(str) == str(value)
+    return frame[mask]
+
+
+def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
+    """``a - b`` per (seed, subject) at window and trial level (per-subject rows only)."""
+    cols = [*PAIR_ON, "window_accuracy", "trial_accuracy"]
+    a = a[a["subject"] != "all"][cols]
+    b = b[b["subject"] != "all"][cols]
+    merged = a.merge(b, on=PAIR_ON, suffixes=("", "_b"))
+    for level in ("window", "trial"):
+        merged[level] = merged[f"{level}_accuracy"] - merged[f"{level}_accuracy_b"]
+    return merged
+
+
+def _tlp(frame, model, lam="0.1", pred="rope", objective="full"):
+    return _arm(
+        frame, model=model, pretrain="yes", lambda_cls=lam, predictor=pred, objective=objective
+    )
+
+
+def claim_rows(frame: pd.DataFrame) -> list[dict]:
+    """Every claim that the results file can test, with its paired statistics.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Rows of a results file (one protocol and budget, or several).
+
+    Returns
+    -------
+    list of dict
+        Per claim and backbone: ``claim``, ``model``, ``study``, the pair
+        count, and ``window``/``trial`` dicts from :func:`paired_stats`.
+    """
+    rows = []
+    if "objective" not in frame:
+        frame = frame.assign(objective=[("full" if p == "yes" else NA) for p in frame["pretrain"]])
+
+    def add(claim, model, a, b, study):
+        pairs = _pairs(a, b)
+        if len(pairs):
+            rows.append(
+                {
+                    "claim": claim,
+                    "model": model,
+                    "study": study,
+                    "window": paired_stats(pairs["window"]),
+                    "trial": paired_stats(pairs["trial"]),
+                }
+            )
+
+    for (dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
+        for model in dict.fromkeys(block["model"]):
+            tlp = _tlp(block, model)
+            gain = study_gain(dataset, protocol, model)
+            study = "–" if gain is None else f"{gain:+.2f} points"
+            add(
+                "Stage 1 helps (vs plain)",
+                model,
+                tlp,
+                _arm(block, model=model, pretrain="no"),
+                study,
+            )
+            add(
+                "Stage 1 helps (vs compute-matched plain)",
+                model,
+                tlp,
+                _arm(block, model=model, pretrain="matched"),
+                STUDY_TEXT["matched"],
+            )
+            add(
+                "latent prediction adds to label guidance (full vs CE-only)",
+                model,
+                tlp,
+                _tlp(block, model, objective="ce"),
+                STUDY_TEXT["ce"],
+            )
+            add(
+                "λ_cls = 0.1 beats 0", model, tlp, _tlp(block, model, lam="0"), STUDY_TEXT["lambda"]
+            )
+            plain = _arm(block, model=model, pretrain="no")
+            for pred in ("lstm", "gru", "transformer"):
+                other = _tlp(block, model, pred=pred)
+                add(
+                    f"{pred} predictor beats direct supervision",
+                    model,
+                    other,
+                    plain,
+                    STUDY_TEXT["predictor"],
+                )
+                add(f"RoPE beats {pred}", model, tlp, other, STUDY_TEXT["rope"])
+    return rows
+
+
+def _verdict(stats: dict) -> str:
+    if not np.isfinite(stats["low"]):
+        return "–"
+    if stats["low"] > 0:
+        return "**held**"
+    if stats["high"] < 0:
+        return "**not held** (opposite)"
+    return "**not held** (interval spans 0)"
+
+
+def _fmt(stats: dict) -> str:
+    if not stats["n"]:
+        return "–"
+    p = "–" if not np.isfinite(stats["p"]) else f"{stats['p']:.3g}"
+    return (
+        f"{stats['mean'] * 100:+.2f} [{stats['low'] * 100:+.2f}, {stats['high'] * 100:+.2f}]"
+        f", p={p}, {stats['k']}/{stats['n']}"
+    )
+
+
+def claims_section(frame: pd.DataFrame) -> list[str]:
+    """Markdown lines: one table of the study's claims, held or not held on these runs."""
+    rows = claim_rows(frame)
+    lines = ["## The study's claims on these runs", ""]
+    if not rows:
+        return [*lines, "No paired runs to test a claim yet.", ""]
+    lines += [
+        "Paired on (seed, subject); points; 95 % bootstrap interval over the pairs, "
+        "two-sided Wilcoxon signed-rank p over the same pairs, and positive pairs k/n. "
+        "Held = the window-level interval lies above 0.",
+        "",
+        "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n "
+        "| trial Δ [95 % CI], p, k/n | study |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['claim']} | {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
+            f"| {_fmt(r['trial'])} | {r['study']} |"
+        )
+    return [*lines, ""]
+
+
+def training_section(frame: pd.DataFrame) -> list[str]:
+    """Markdown lines: epochs run and restored per stage, and runs that hit the cap."""
+    if "stage2_epochs" not in frame or frame["stage2_epochs"].isna().all():
+        return []
+    if "objective" not in frame:
+        frame = frame.assign(objective=NA)
+    # one row per run (a pooled run also has one row per test subject)
+    runs = frame.drop_duplicates(subset=[k for k in KEY if k in frame])
+    runs = runs.dropna(subset=["stage2_epochs"])
+    keys = ["protocol", "model", "pretrain", "lambda_cls", "predictor", "objective"]
+    lines = [
+        "## Training: epochs run and the epoch restored (mean over runs)",
+        "",
+        "| protocol | model | Stage 1 | config | runs | S1 epochs (best) | S2 epochs (best) "
+        "| hit max_epochs |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for key, g in runs.groupby(keys, sort=False, dropna=False):
+        protocol, model, pretrain, lam, pred, objective = key
+        config = "" if pretrain != "yes" else f"λ={lam}, {pred}, {objective}"
+
+        def mean(col, g=g):
+            values = pd.to_numeric(g[col], errors="coerce")
+            return "–" if values.isna().all() else f"{values.mean():.1f}"
+
+        hits = pd.Series(g["hit_max_epochs"]).astype(str).str.lower().eq("true").sum()
+        lines.append(
+            f"| {protocol} | {model} | {pretrain} | {config} | {len(g)} "
+            f"| {mean('stage1_epochs')} ({mean('stage1_best_epoch')}) "
+            f"| {mean('stage2_epochs')} ({mean('stage2_best_epoch')}) | {hits} of {len(g)} |"
+        )
+    return [*lines, ""]
