@@ -18,6 +18,8 @@ __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 STAGE1_TERMS = [
     "latent_mse",
     "latent_cos",
+    "latent_var",
+    "latent_cov",
     "latent_nmse",
     "online_var",
     "target_var",
@@ -28,6 +30,13 @@ STAGE1_TERMS = [
 ]
 #: The terms logged without labels (``y=None``).
 _UNLABELED_TERMS = [t for t in STAGE1_TERMS if t not in ("cls", "aux_acc")]
+#: Checkpoint-selection rules (see ``selection``).
+SELECTIONS = ("score", "loss")
+#: Head sizes (see ``heads``).
+HEADS = ("auto", "full", "light")
+#: The light heads of the "TLP-" backbones: one layer each, feed-forward width d.
+_LIGHT_INTENT = {"n_layers": 1}
+_LIGHT_PREDICTOR = {"rope": {"n_layers": 1}, "transformer": {"n_layers": 1}}
 
 
 class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
@@ -41,7 +50,15 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     the latent of the NEXT window, whose target comes from an EMA copy of
     the encoder under stop-gradient (SPEC §5)::
 
-        L = lambda_latent * MSE + lambda_cos * (1 - cos) + lambda_cls * CE
+        L = lambda_latent * MSE + lambda_cos * (1 - cos)
+            + lambda_var * V + lambda_cov * R + lambda_cls * CE
+
+    The targets are layer-normalised (``target_norm``) and ``V``/``R`` keep the
+    online latents spread (``lambda_var``, ``lambda_cov``): without them the
+    raw error drifts with the EMA target's growing scale, so early stopping
+    restores the first epoch, and the latents collapse toward a constant.
+    Setting ``target_norm=None, lambda_var=0, lambda_cov=0,
+    selection="loss"`` gives the study's objective and rule exactly.
 
     Parameters
     ----------
@@ -76,7 +93,31 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         The latent predictor (SPEC §5; the others are the ablation).
     lambda_latent, lambda_cos, lambda_cls : float, default=1.0, 0.1, 0.1
         Loss weights; ``lambda_cls=0`` is latent-only prediction and the only
-        setting that accepts ``y=None``.
+        setting that accepts ``y=None``; ``lambda_latent=lambda_cos=0`` is
+        CE-only Stage 1 (the control that tells whether latent prediction
+        adds anything to the label guidance).
+    target_norm : {"layer"} or None, default="layer"
+        Normalise each EMA target over its features (as I-JEPA does), so the
+        target's scale cannot drift; None uses raw targets (the study).
+    lambda_var, lambda_cov : float, default=1.0, 1.0
+        Weights of the anti-collapse terms on the online latents of the
+        current windows: a hinge keeping each dimension's batch standard
+        deviation at least 1 (VICReg's variance term) and the mean squared
+        correlation between dimensions (a scale-free covariance term).
+    selection : {"score", "loss"}, default="score"
+        What early stopping watches and the restored checkpoint minimises.
+        ``"score"`` is ``valid_selection``: the objective with the
+        scale-free ``latent_nmse`` (the error divided by the target's batch
+        variance) in place of the raw MSE, comparable across epochs and high
+        for collapsed targets. ``"loss"`` is the raw validation loss.
+    heads : {"auto", "full", "light"}, default="auto"
+        Size of the intent Transformer and the RoPE/Transformer predictor.
+        ``"full"``: two layers each (the EEG-VID stack); ``"light"``: one
+        layer each (the study's "light auxiliary classifier" of the "TLP-"
+        variants, which keeps Stage 1 within about twice a supervised epoch
+        for light backbones such as EEGNet); ``"auto"``: full for the EEG-VID
+        encoder, light for other backbones. ``intent_kwargs`` /
+        ``predictor_kwargs`` override either.
     ema_decay : float, default=0.995
         Decay of the EMA target encoder, updated after every optimiser step.
     lr, weight_decay : float, default=3e-4, 1e-4
@@ -87,8 +128,9 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     max_epochs : int, default=300
         Epoch cap (the study allowed up to 10,000 on a GPU).
     patience : int, default=100
-        Early stopping on the validation loss; the best epoch's weights are
-        restored at the end.
+        Early stopping on the selection score (``selection``); the best
+        epoch's weights are restored at the end, and ``selected_epoch_`` says
+        which.
     val_ratio : float, default=0.2
         Fraction of whole events held out for validation (stratified by label
         when labels are given). 0 disables validation and early stopping.
@@ -113,15 +155,18 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         are views of its parts.
     history_ : skorch.History
         Per epoch: ``train_loss``, ``valid_loss``, every term
-        (``train_latent_mse``, ``train_latent_cos``, ``train_cls``, …) and the
-        latent diagnostics: ``*_latent_nmse`` (the MSE divided by the target's
-        variance, comparable across epochs, unlike the raw MSE whose scale
-        drifts with the EMA target), ``*_online_var`` / ``*_target_var`` and
+        (``train_latent_mse``, ``train_latent_cos``, ``train_latent_var``,
+        ``train_latent_cov``, ``train_cls``, …), the selection score
+        ``valid_selection`` and the latent diagnostics: ``*_latent_nmse``
+        (the MSE divided by the target's variance, comparable across
+        epochs, unlike the raw MSE whose scale drifts with the EMA target),
+        ``*_online_var`` / ``*_target_var`` and
         ``*_online_pr`` / ``*_target_pr`` (participation ratios; near 1 means
         the latents collapsed).
     selected_epoch_ : int
-        The epoch whose weights ``module_`` holds (the best validation loss
-        when early stopping restored it, else the last epoch).
+        The epoch whose weights ``module_`` holds (the best ``valid_selection``
+        — or ``valid_loss`` with ``selection="loss"`` — when early stopping
+        restored it, else the last epoch).
     n_epochs_ : int
         Epochs run.
     classes_ : ndarray
@@ -154,6 +199,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         lambda_latent: float = 1.0,
         lambda_cos: float = 0.1,
         lambda_cls: float = 0.1,
+        target_norm: str | None = "layer",
+        lambda_var: float = 1.0,
+        lambda_cov: float = 1.0,
+        selection: str = "score",
+        heads: str = "auto",
         ema_decay: float = 0.995,
         lr: float = 3e-4,
         weight_decay: float = 1e-4,
@@ -179,6 +229,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         self.lambda_latent = lambda_latent
         self.lambda_cos = lambda_cos
         self.lambda_cls = lambda_cls
+        self.target_norm = target_norm
+        self.lambda_var = lambda_var
+        self.lambda_cov = lambda_cov
+        self.selection = selection
+        self.heads = heads
         self.ema_decay = ema_decay
         self.lr = lr
         self.weight_decay = weight_decay
@@ -248,13 +303,29 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         encoder, _ = attach_latent_adapter(
             backbone, self.latent_dim, n_chans=self.n_chans_, n_times=self.window_size_
         )
-        intent = IntentTransformer(
-            self.latent_dim, n_outputs, self.n_history, **(self.intent_kwargs or {})
-        )
+        intent_kwargs, predictor_kwargs = self._head_kwargs()
+        intent = IntentTransformer(self.latent_dim, n_outputs, self.n_history, **intent_kwargs)
         predictor = make_predictor(
-            self.predictor, self.latent_dim, self.n_history, **(self.predictor_kwargs or {})
+            self.predictor, self.latent_dim, self.n_history, **predictor_kwargs
         )
-        return TLPModule(encoder, intent, predictor)
+        return TLPModule(encoder, intent, predictor, target_norm=self.target_norm)
+
+    def _head_kwargs(self) -> tuple[dict, dict]:
+        """Constructor arguments of the intent branch and the predictor (``heads``)."""
+        heads = self.heads
+        if heads == "auto":
+            provides_latent = getattr(self.backbone_class_, "provides_latent", False)
+            heads = "full" if provides_latent else "light"
+        intent, predictor = {}, {}
+        if heads == "light":
+            intent = dict(_LIGHT_INTENT, dim_feedforward=self.latent_dim)
+            predictor = dict(_LIGHT_PREDICTOR.get(str(self.predictor).lower(), {}))
+            if predictor:
+                predictor["dim_feedforward"] = self.latent_dim
+        return {**intent, **(self.intent_kwargs or {})}, {
+            **predictor,
+            **(self.predictor_kwargs or {}),
+        }
 
     # -- fit -----------------------------------------------------------------------
     def fit(self, X, y=None):
@@ -294,6 +365,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         return self._fit_windows(bank, counts, y)
 
     def _fit_windows(self, bank: np.ndarray, counts: np.ndarray, y) -> TLPPretrainer:
+        from functools import partial
+
         from .nn.objectives import Stage1Criterion
 
         n_trials = len(counts)
@@ -323,6 +396,16 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         # Events of one window give no Stage 1 sample: leave them out.
         train_events = train_events[counts[train_events] >= 2]
         val_events = val_events[counts[val_events] >= 2]
+        weights = dict(
+            lambda_latent=self.lambda_latent,
+            lambda_cos=self.lambda_cos,
+            lambda_cls=self.lambda_cls,
+            lambda_var=self.lambda_var,
+            lambda_cov=self.lambda_cov,
+        )
+        selection = None
+        if self.selection == "score":
+            selection = partial(Stage1Criterion.selection_score, Stage1Criterion(**weights))
         with seeded(self.random_state):
             module = self.build_module(n_outputs)
             self._train_net(
@@ -337,9 +420,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 terms=STAGE1_TERMS if n_outputs else _UNLABELED_TERMS,
                 ema_decay=self.ema_decay,
                 batch_counts=counts[train_events] - 1,
-                lambda_latent=self.lambda_latent,
-                lambda_cos=self.lambda_cos,
-                lambda_cls=self.lambda_cls,
+                selection=selection,
+                **weights,
             )
         self.n_outputs_ = n_outputs
         return self
@@ -354,8 +436,15 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
             raise ValueError(f"n_history must be >= 1, got {self.n_history}.")
         if not 0 <= float(self.ema_decay) <= 1:
             raise ValueError(f"ema_decay must be in [0, 1], got {self.ema_decay}.")
-        if self.lambda_cls < 0:
-            raise ValueError(f"lambda_cls must be >= 0, got {self.lambda_cls}.")
+        for name in ("lambda_latent", "lambda_cos", "lambda_cls", "lambda_var", "lambda_cov"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
+        if self.target_norm not in ("layer", None):
+            raise ValueError(f"target_norm must be 'layer' or None, got {self.target_norm!r}.")
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}.")
+        if self.heads not in HEADS:
+            raise ValueError(f"heads must be one of {HEADS}, got {self.heads!r}.")
 
     # -- transform ---------------------------------------------------------------
     def transform_windows(self, X) -> np.ndarray:
