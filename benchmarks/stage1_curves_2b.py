@@ -1,14 +1,19 @@
-"""Stage 1 learning curves on pooled BCI IV-2b: loss, scale-free error, collapse.
+"""Stage 1 learning curves on pooled BCI IV-2b: loss, selection score, collapse, probe.
 
 Fits ``TLPPretrainer`` on the pooled training sessions (01T–03T of all nine
 subjects, ``make_preprocessing`` first) with early stopping OFF, so every
-epoch is seen, and writes per epoch: the raw validation loss (what early
-stopping monitors today), the scale-free latent error ``valid_latent_nmse``,
-the validation aux accuracy, and the variance and participation ratio of the
-online and target latents. It marks the epoch that early stopping on the raw
-loss would restore. Writes ``stage1_curves_2b_<backbone>.{json,md,png}``::
+epoch is seen, and writes per epoch: the raw validation loss, the selection
+score ``valid_selection`` (what early stopping watches by default), the
+scale-free latent error, the validation aux accuracy, the variance and
+participation ratio of the online and target latents, and a linear probe: a
+logistic regression fitted on the online latents of 3,000 training windows,
+scored on every validation window. It marks the epoch each rule would
+restore. ``--objective study`` is the study's objective and rule (raw
+targets, no anti-collapse terms, raw loss); ``new`` is the library's
+default. Writes ``stage1_curves_2b_<backbone>[_study].{json,md,png}``::
 
     python benchmarks/stage1_curves_2b.py --backbone EEGNet --epochs 30
+    python benchmarks/stage1_curves_2b.py --backbone EEGNet --epochs 30 --objective study
 """
 
 from __future__ import annotations
@@ -21,12 +26,17 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from skorch.callbacks import Callback
 
 from skeegvid import TLPPretrainer, make_preprocessing
 from skeegvid.datasets import load_bciciv2b
 
+#: The study's objective and checkpoint rule, as TLPPretrainer parameters.
+STUDY = {"target_norm": None, "lambda_var": 0.0, "lambda_cov": 0.0, "selection": "loss"}
 COLUMNS = [
     "valid_loss",
+    "valid_selection",
+    "valid_probe_acc",
     "valid_latent_mse",
     "valid_latent_nmse",
     "valid_aux_acc",
@@ -37,6 +47,42 @@ COLUMNS = [
 ]
 
 
+class LinearProbe(Callback):
+    """After each epoch: logistic regression on online latents, train -> validation windows."""
+
+    def __init__(self, n_train_windows: int = 3000, seed: int = 0):
+        self.n_train_windows = n_train_windows
+        self.seed = seed
+
+    def _latents(self, net, dataset):
+        windows, labels = [], []
+        for event in dataset.events:
+            start, count = dataset.offsets[event], dataset.n_windows[event]
+            windows.append(dataset.windows[start : start + count])
+            labels.append(np.full(count, int(dataset.labels[event])))
+        windows = torch.cat([torch.as_tensor(w) for w in windows])
+        encoder = net.module_.encoder
+        was_training = encoder.training
+        encoder.eval()
+        with torch.no_grad():
+            out = torch.cat([encoder(chunk) for chunk in windows.split(512)])
+        encoder.train(was_training)
+        return out.numpy(), np.concatenate(labels)
+
+    def on_epoch_end(self, net, dataset_train=None, dataset_valid=None, **kwargs):
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import StandardScaler
+
+        z_train, y_train = self._latents(net, dataset_train)
+        rng = np.random.default_rng(self.seed)
+        keep = rng.permutation(len(y_train))[: self.n_train_windows]
+        z_valid, y_valid = self._latents(net, dataset_valid)
+        probe = make_pipeline(StandardScaler(), LogisticRegression(max_iter=500))
+        probe.fit(z_train[keep], y_train[keep])
+        net.history.record("valid_probe_acc", float(probe.score(z_valid, y_valid)))
+
+
 def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     from matplotlib.figure import Figure
 
@@ -44,6 +90,7 @@ def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     fig = Figure(figsize=(11, 3.2), layout="constrained")
     axes = fig.subplots(1, 3)
     axes[0].plot(epochs, [r["valid_loss"] for r in rows], color="C0", label="raw valid loss")
+    axes[0].plot(epochs, [r["valid_selection"] for r in rows], color="C2", label="selection score")
     axes[0].axvline(best_raw, color="k", ls=":", label=f"raw-loss best (epoch {best_raw})")
     axes[0].set(xlabel="epoch", title="validation error")
     twin = axes[0].twinx()
@@ -56,8 +103,9 @@ def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     axes[1].set(xlabel="epoch", title="participation ratio (1 = collapsed)")
     axes[1].legend(fontsize=7)
     axes[2].plot(epochs, [r["valid_aux_acc"] for r in rows], label="aux accuracy")
+    axes[2].plot(epochs, [r["valid_probe_acc"] for r in rows], label="linear probe")
     axes[2].axhline(0.5, color="grey", ls="--", label="chance")
-    axes[2].set(xlabel="epoch", title="validation aux accuracy")
+    axes[2].set(xlabel="epoch", title="validation accuracy")
     axes[2].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=110)
@@ -70,6 +118,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--subjects", type=int, nargs="+", default=None)
+    parser.add_argument("--objective", default="new", choices=["new", "study"])
+    parser.add_argument("--lr", type=float, default=1e-3, help="Stage 1 lr (the cpu budget's)")
     parser.add_argument("--out", default="benchmarks/results")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -79,9 +129,12 @@ def main(argv=None) -> int:
         args.backbone,
         sfreq=250,
         max_epochs=args.epochs,
+        lr=args.lr,
         patience=None,
         random_state=args.seed,
         verbose=0,
+        callbacks=[LinearProbe(seed=args.seed)],
+        **(STUDY if args.objective == "study" else {}),
     )
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -95,12 +148,15 @@ def main(argv=None) -> int:
     # What EarlyStopping(valid_loss, load_best) would restore with patience >= epochs.
     best_raw = int(np.argmin(valid)) + 1
     best_nmse = int(np.argmin([r["epoch_nmse"] for r in rows])) + 1
+    best_selection = int(np.nanargmin([r["valid_selection"] for r in rows])) + 1
+    restored = best_raw if args.objective == "study" else best_selection
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"stage1_curves_2b_{args.backbone.lower()}"
+    suffix = "_study" if args.objective == "study" else ""
+    stem = out / f"stage1_curves_2b_{args.backbone.lower()}{suffix}"
     command = (
         f"python benchmarks/stage1_curves_2b.py --backbone {args.backbone} "
-        f"--epochs {args.epochs} --seed {args.seed}"
+        f"--epochs {args.epochs} --seed {args.seed} --objective {args.objective} --lr {args.lr:g}"
     )
     summary = {
         "command": command,
@@ -109,17 +165,27 @@ def main(argv=None) -> int:
         "seconds": seconds,
         "best_epoch_raw_loss": best_raw,
         "best_epoch_latent_nmse": best_nmse,
+        "best_epoch_selection": best_selection,
+        "objective": args.objective,
+        "restored_epoch": restored,
+        "probe_acc_at_restored": rows[restored - 1]["valid_probe_acc"],
         "epochs": rows,
     }
     stem.with_suffix(".json").write_text(json.dumps(summary, indent=2))
     header = "| epoch | " + " | ".join([*COLUMNS, "epoch_nmse"]) + " |"
     lines = [
-        f"# Stage 1 curves, pooled BCI IV-2b 01T–03T, {args.backbone}",
+        f"# Stage 1 curves, pooled BCI IV-2b 01T–03T, {args.backbone}, objective {args.objective}",
         "",
         f"`{command}`; early stopping off, {args.threads} torch thread(s), CPU, "
-        f"{seconds / 60:.1f} min. Validation = 20 % of the training trials, by event.",
+        f"{seconds / 60:.1f} min. Validation = 20 % of the training trials, by event. "
+        "`valid_probe_acc`: logistic regression on online latents of 3,000 training windows, "
+        "scored on all validation windows.",
         "",
-        f"- Early stopping on the raw validation loss would restore epoch **{best_raw}**.",
+        f"- This objective's rule restores epoch **{restored}** (probe accuracy "
+        f"{rows[restored - 1]['valid_probe_acc']:.3f}, online PR "
+        f"{rows[restored - 1]['valid_online_pr']:.2f}).",
+        f"- Early stopping on the raw validation loss would restore epoch **{best_raw}**; "
+        f"on the selection score, epoch **{best_selection}**.",
         "- The scale-free latent error (valid latent MSE / valid target variance, "
         f"`epoch_nmse`) is lowest at epoch **{best_nmse}**.",
         "",

@@ -25,7 +25,6 @@ TRUSTED_MODULES = ("skeegvid", "sklearn", "braindecode", "skorch", "torch", "num
 _KIND = "__kind__"
 
 
-
 # ----------------------------------------------------------------------------- references
 def _is_trusted(module: str) -> bool:
     return module.split(".")[0] in TRUSTED_MODULES
@@ -301,5 +300,3 @@ def _rebuild_module(est, state: dict):
             f"saved parameters (was the file written with other library versions?): {err}"
         ) from err
     return module.to(torch.device(est.device))
-
-

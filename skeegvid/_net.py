@@ -11,7 +11,7 @@ from __future__ import annotations
 from skorch import NeuralNet
 from skorch.callbacks import EarlyStopping, PassthroughScoring
 
-from .callbacks import EMAUpdate
+from .callbacks import EMAUpdate, SelectionScore
 
 __all__ = ["ContextNet", "make_callbacks"]
 
@@ -40,9 +40,21 @@ class ContextNet(NeuralNet):
 
 
 def make_callbacks(
-    terms: list[str], *, patience: int, has_valid: bool, decay: float | None, extra=None
+    terms: list[str],
+    *,
+    patience: int,
+    has_valid: bool,
+    decay: float | None,
+    extra=None,
+    selection=None,
 ) -> list:
-    """Callbacks shared by both stages: EMA, per-term scores, early stopping."""
+    """Callbacks shared by both stages: EMA, per-term scores, early stopping.
+
+    ``selection``: a ``score(terms) -> float`` (lower is better). When given,
+    each epoch also records ``valid_selection`` (``train_selection`` without a
+    validation split) and early stopping watches it instead of
+    ``valid_loss``.
+    """
     callbacks: list = []
     if decay is not None:
         callbacks.append(("ema", EMAUpdate(decay)))
@@ -58,12 +70,16 @@ def make_callbacks(
                     ),
                 )
             )
+    monitor = "valid_loss"
+    if selection is not None:
+        for prefix in prefixes:
+            callbacks.append((f"{prefix}_selection", SelectionScore(selection, terms, prefix)))
+        monitor = "valid_selection"
     if has_valid and patience is not None:
         callbacks.append(
             (
                 "early_stopping",
-                EarlyStopping(monitor="valid_loss", patience=patience, load_best=True),
+                EarlyStopping(monitor=monitor, patience=patience, load_best=True),
             )
         )
     return callbacks + list(extra or [])
-

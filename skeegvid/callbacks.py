@@ -1,7 +1,8 @@
-"""skorch callbacks of skeegvid: the EMA target update and resumable checkpoints.
+"""skorch callbacks of skeegvid: the EMA target update, selection scores, checkpoints.
 
 :class:`EMAUpdate` moves the EMA target encoder after every optimiser step
-(SPEC §5). :class:`TrainingCheckpoint` makes long fits resumable.
+(SPEC §5). :class:`SelectionScore` writes the per-epoch score that Stage 1's
+early stopping watches. :class:`TrainingCheckpoint` makes long fits resumable.
 
 skorch's ``Checkpoint`` / ``LoadInitState`` restore the weights, the
 optimiser and the history, but not the random number generators, the
@@ -31,7 +32,7 @@ import numpy as np
 import torch
 from skorch.callbacks import Callback
 
-__all__ = ["EMAUpdate", "TrainingCheckpoint"]
+__all__ = ["EMAUpdate", "SelectionScore", "TrainingCheckpoint"]
 
 _FORMAT = 1
 
@@ -88,6 +89,35 @@ class EMAUpdate(Callback):
     def on_batch_end(self, net, batch=None, training=None, **kwargs):  # noqa: D102
         if training and hasattr(net.module_, "update_target"):
             net.module_.update_target(self.decay)
+
+
+class SelectionScore(Callback):
+    """Record ``<prefix>_selection``: a per-epoch score computed from the epoch's terms.
+
+    Runs after the per-term scorers (which write the epoch means
+    ``valid_<term>``) and before early stopping, which monitors the score.
+
+    Parameters
+    ----------
+    score : callable
+        ``score(terms: dict[str, float]) -> float`` (lower is better), e.g.
+        :meth:`skeegvid.nn.objectives.Stage1Criterion.selection_score` of the
+        criterion class bound to the fit's weights.
+    terms : list of str
+        The term names passed to ``score`` (read as ``<prefix>_<term>``).
+    prefix : {"valid", "train"}, default="valid"
+    """
+
+    def __init__(self, score, terms, prefix: str = "valid"):
+        self.score = score
+        self.terms = terms
+        self.prefix = prefix
+
+    def on_epoch_end(self, net, **kwargs):
+        """Write the score of the epoch that just ended."""
+        row = net.history[-1]
+        values = {t: row.get(f"{self.prefix}_{t}") for t in self.terms}
+        net.history.record(f"{self.prefix}_selection", float(self.score(values)))
 
 
 class TrainingCheckpoint(Callback):

@@ -18,6 +18,7 @@ from .validation import check_labels, to_windows
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
 
+
 def _unwrap_frozen(pretrain):
     """Return ``(estimator, frozen)`` for a possibly frozen pretrainer."""
     try:
@@ -43,7 +44,10 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
     With the EEG-VID encoder (``module="eegvid"``), Stage 2 keeps the
     Stage 1 encoder, intent branch and predictor and trains a classifier on
     ``u_t = [S_t, c_t, w_t]`` with ``lambda_ce * CE + lambda_coord * L_coord
-    + lambda_keep * L_keep`` (SPEC §6). With any other braindecode backbone
+    + lambda_keep * L_keep`` (SPEC §6). ``pretrain=False`` is plain
+    supervised training of the same architecture: no Stage 1, no keep term
+    and no EMA target (the study's "w/o Stage 1", which omits predictive
+    training). With any other braindecode backbone
     (the "TLP-" variants, SPEC §7), the pretrained backbone goes back under
     its ORIGINAL classifier head and is fine-tuned per window with the same
     policy as the plain backbone, so ``EEGVIDClassifier("EEGNetv4",
@@ -314,7 +318,15 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
                 template.sfreq_, template.ch_names_ = self.sfreq_, self.ch_names_
                 tlp = template.build_module(n_classes)
                 latent_dim = self.latent_dim
-            return TLPDecoder(tlp, n_classes, latent_dim, dropout=self.decoder_dropout)
+            # Without Stage 1 the decoder is trained with supervision only: no
+            # keep term, no EMA target (the study's "w/o Stage 1" arm).
+            return TLPDecoder(
+                tlp,
+                n_classes,
+                latent_dim,
+                dropout=self.decoder_dropout,
+                keep=pretrainer is not None,
+            )
         backbone = build_backbone(
             module_spec,
             n_chans=self.n_chans_,
@@ -339,11 +351,11 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         terms = ["ce", "acc"]
         if self.grid_shape is not None:
             terms.append("coord")
-        if self.tlp_decoder_:
-            terms.append("keep")
         ema_decay = None
-        if self.tlp_decoder_:
-            ema_decay = self.pretrainer_.ema_decay if self.pretrainer_ is not None else 0.995
+        if self.tlp_decoder_ and self.pretrainer_ is not None:
+            # The keep term and the EMA target exist only after Stage 1.
+            terms.append("keep")
+            ema_decay = self.pretrainer_.ema_decay
         self._train_net(
             module,
             Stage2Criterion,

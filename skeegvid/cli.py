@@ -195,15 +195,19 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The sub-parser; its default ``func`` is :func:`run_benchmark_cli`.
     """
-    from .evaluation.runner import BUDGETS, DEFAULT_MODELS
+    from .evaluation.results import OBJECTIVES
+    from .evaluation.runner import ARMS, BUDGETS, DEFAULT_MODELS
 
     p = subparsers.add_parser(
         "benchmark",
         help="Run the study's protocols (models x Stage 1 x seeds) and write a report.",
         description=(
             "Run (or resume) a benchmark grid and write results.csv/json, report.md and "
-            "gains.png. Budgets: quick = max_epochs 30, patience 10, seeds 0-2 (fits a "
-            "2-core CPU); paper = patience 100, max_epochs 10,000, seeds 0-4 (SPEC §10)."
+            "gains.png. Budgets: quick = max_epochs 30, patience 10, seeds 0-2 (a first look "
+            "on a 2-core CPU); cpu = max_epochs 150, patience 10, lr 1e-3 in both stages, "
+            "seeds 0-4 (converges on a 2-core CPU); paper = the study's policy: max_epochs "
+            "10,000, patience 100, seeds 0-4. --pretrain all adds the compute-matched plain "
+            "arm (as many epochs as the Stage 1 run's two stages)."
         ),
     )
     p.add_argument("--dataset", default="bciciv2b", choices=["bciciv2b", "sim"])
@@ -216,7 +220,7 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         default=",".join(DEFAULT_MODELS),
         help=f"comma-separated, from {', '.join(DEFAULT_MODELS)}",
     )
-    p.add_argument("--pretrain", default="both", choices=["both", "yes", "no"])
+    p.add_argument("--pretrain", default="both", choices=list(ARMS))
     p.add_argument("--seeds", default=None, help="e.g. 0-4 or 0,2 (default: the budget's)")
     p.add_argument("--budget", default="quick", choices=list(BUDGETS))
     p.add_argument("--max-epochs", type=int, default=None, help="override the budget's cap")
@@ -229,16 +233,45 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--lambda-cls", default=None, help="Stage 1 weights, e.g. 0,0.1,0.2,0.3")
     p.add_argument("--predictor", default=None, help="e.g. rope,lstm,gru,transformer")
     p.add_argument(
+        "--objective",
+        default=None,
+        help=f"Stage 1 objectives, from {','.join(OBJECTIVES)} (ce = CE-only; default full)",
+    )
+    p.add_argument(
         "--threads",
         type=int,
         default=None,
         help="torch threads (default: torch's); on a shared CPU use the free cores",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an estimator parameter for every run (repeatable), e.g. heads=full; "
+        "use a separate --out: it is not part of the run key",
     )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument("--raise-errors", action="store_true", help="stop at the first failure")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run_benchmark_cli)
     return p
+
+
+def _parse_params(items) -> dict:
+    """``["heads=full", "batch_size=32"]`` -> ``{"heads": "full", "batch_size": 32}``."""
+    import ast
+
+    params = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"--param expects NAME=VALUE, got {item!r}.")
+        try:
+            params[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            params[name] = value  # a bare string
+    return params
 
 
 def run_benchmark_cli(args: argparse.Namespace) -> int:
@@ -277,9 +310,11 @@ def run_benchmark_cli(args: argparse.Namespace) -> int:
                 subjects=args.subjects,
                 lambda_cls=args.lambda_cls,
                 predictor=args.predictor,
+                objective=args.objective,
                 max_epochs=args.max_epochs,
                 patience=args.patience,
                 data_path=args.data,
+                estimator_params=_parse_params(getattr(args, "param", [])),
                 verbose=not args.quiet,
                 raise_errors=args.raise_errors,
             )

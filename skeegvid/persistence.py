@@ -54,6 +54,8 @@ MANIFEST = "skeegvid.json"
 _FORMAT = "skeegvid-estimator"
 _WEIGHTS = "weights.safetensors"
 _ARRAYS = "arrays.safetensors"
+
+
 class VersionMismatchWarning(UserWarning):
     """A file written by another skeegvid major/minor version was loaded anyway."""
 
@@ -71,7 +73,6 @@ def _versions() -> dict[str, str]:
         except Exception:  # pragma: no cover - optional information only
             out[name] = "unknown"
     return out
-
 
 
 def save(estimator, path: str | os.PathLike, *, overwrite: bool = False) -> Path:

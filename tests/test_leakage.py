@@ -22,9 +22,7 @@ from skeegvid.preprocessing import ChannelStandardizer
 
 WIN = 64
 # scaling=None: the batches are read back by the event ids planted in the data.
-FAST = dict(
-    window_size=WIN, latent_dim=16, batch_size=16, verbose=0, random_state=0, scaling=None
-)
+FAST = dict(window_size=WIN, latent_dim=16, batch_size=16, verbose=0, random_state=0, scaling=None)
 ID, POS = 2, 1  # channels carrying the event id and the window position
 
 #: Batches seen by each BatchRecorder key: a list of runs (fits), each a list of batches.

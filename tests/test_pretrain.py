@@ -250,10 +250,10 @@ def test_history_records_latent_diagnostics_and_the_selected_epoch():
     # A participation ratio lies between 1 and the latent width (16 here).
     assert np.all(1.0 <= np.asarray(pre.history_[:, "valid_online_pr"]))
     assert np.all(np.asarray(pre.history_[:, "valid_online_pr"]) <= 16.0)
-    valid = np.asarray(pre.history_[:, "valid_loss"])
-    # EarlyStopping(load_best) restored its best epoch (up to its 1e-4 threshold).
+    score = np.asarray(pre.history_[:, "valid_selection"])
+    # EarlyStopping(load_best) restored the best selection score (up to its 1e-4 threshold).
     assert 1 <= pre.selected_epoch_ <= pre.n_epochs_
-    assert valid[pre.selected_epoch_ - 1] <= valid.min() * (1 + 1e-3)
+    assert score[pre.selected_epoch_ - 1] <= score.min() * (1 + 1e-3)
 
 
 def test_participation_ratio_detects_collapse():

@@ -57,6 +57,11 @@ RESULT_COLUMNS = [
     "window_accuracy",
     "trial_accuracy",
     "fit_time",
+    "stage1_epochs",
+    "stage1_best_epoch",
+    "stage2_epochs",
+    "stage2_best_epoch",
+    "hit_max_epochs",
 ]
 
 #: Default seeds: the study's five fixed seeds (SPEC §10).
@@ -136,6 +141,29 @@ def _predict(est, X) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     return trial_pred, None, None
 
 
+def _training_record(est) -> dict:
+    """Epochs run and the epoch restored, per stage, of a fitted skeegvid estimator.
+
+    ``hit_max_epochs`` is True when a stage ran to its epoch cap (so it may
+    not have converged); NaN for estimators that are not trained by epochs.
+    """
+    final = _final_step(est)
+    record = dict.fromkeys(
+        ["stage1_epochs", "stage1_best_epoch", "stage2_epochs", "stage2_best_epoch"], np.nan
+    )
+    record["hit_max_epochs"] = np.nan
+    if not hasattr(final, "n_epochs_"):
+        return record
+    record["stage2_epochs"], record["stage2_best_epoch"] = final.n_epochs_, final.selected_epoch_
+    hit = final.n_epochs_ >= final.max_epochs
+    pre = getattr(final, "pretrainer_", None)
+    if pre is not None and hasattr(pre, "n_epochs_"):
+        record["stage1_epochs"], record["stage1_best_epoch"] = pre.n_epochs_, pre.selected_epoch_
+        hit = hit or pre.n_epochs_ >= pre.max_epochs
+    record["hit_max_epochs"] = bool(hit)
+    return record
+
+
 def _n_windows(est, X) -> int | float:
     size = getattr(_final_step(est), "window_size_", None)
     if not size:
@@ -167,6 +195,7 @@ def _fit_and_score(
     trial_ok = trial_pred == y_test
     win_ok = win_pred == y_test[win_index] if win_pred is not None else None
     n_train_windows = _n_windows(est, X_train)
+    training = _training_record(est)
     subjects_test = meta["subject"].to_numpy()[test]
 
     def row(subject, trial_mask):
@@ -186,6 +215,7 @@ def _fit_and_score(
             "window_accuracy": win_acc,
             "trial_accuracy": float(trial_ok[trial_mask].mean()),
             "fit_time": fit_time,
+            **training,
         }
 
     rows = [row(fold_subject, np.ones(len(y_test), dtype=bool))]

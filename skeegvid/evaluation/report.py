@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .claims import claims_section, training_section
 from .results import NA, _read_results
 from .study import study_gain, study_reference
 
@@ -69,6 +70,7 @@ def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
             "pretrain",
             "lambda_cls",
             "predictor",
+            "objective",
             "seed",
         ]
         if c in frame
@@ -110,7 +112,7 @@ def _paired(frame: pd.DataFrame, level: str) -> pd.DataFrame:
         per_seed_all = merged[merged["subject"] == "all"]
         sub = merged[(merged["subject"] != "all") & (merged["protocol"] != "pooled")]
         if len(sub):
-            keys = [c for c in [*on, "lambda_cls", "predictor"] if c != "subject"]
+            keys = [c for c in [*on, "lambda_cls", "predictor", "objective"] if c != "subject"]
             sub = sub.groupby(keys, dropna=False)[["delta_window", "delta_trial"]].mean()
             sub = sub.reset_index().assign(subject="mean")
         return pd.concat([per_seed_all, sub], ignore_index=True)
@@ -126,9 +128,13 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 def _config(row) -> str:
     """The Stage 1 configuration of a row (``"λ=0.1, rope"``; empty without Stage 1)."""
+    if row["pretrain"] == "matched":
+        return "compute-matched"
     if row["pretrain"] != "yes":
         return ""
-    return f"λ={row['lambda_cls']}, {row['predictor']}"
+    objective = row.get("objective", "full")
+    extra = "" if objective in ("full", NA, None) else f", {objective}-only"
+    return f"λ={row['lambda_cls']}, {row['predictor']}{extra}"
 
 
 def make_report(results_csv, out_dir=None) -> Path:
@@ -152,11 +158,12 @@ def make_report(results_csv, out_dir=None) -> Path:
     out_dir = Path(out_dir) if out_dir is not None else results_csv.parent
     out_dir.mkdir(parents=True, exist_ok=True)
     frame = _read_results(results_csv)
-    for col, default in [("lambda_cls", NA), ("predictor", NA), ("budget", "")]:
+    for col, default in [("lambda_cls", NA), ("predictor", NA), ("objective", NA), ("budget", "")]:
         if col not in frame:
             frame[col] = default
         frame[col] = frame[col].fillna(default).astype(str)
-    frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor"]] = NA
+    frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
+    frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = "full"
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)
 
@@ -189,14 +196,21 @@ def make_report(results_csv, out_dir=None) -> Path:
             "",
         ]
         rows = []
-        for keys, g in block.groupby(["model", "pretrain", "lambda_cls", "predictor"], sort=False):
+        for keys, g in block.groupby(
+            ["model", "pretrain", "lambda_cls", "predictor", "objective"], sort=False
+        ):
             model, pretrain = keys[0], keys[1]
-            info = {"pretrain": pretrain, "lambda_cls": keys[2], "predictor": keys[3]}
+            info = {
+                "pretrain": pretrain,
+                "lambda_cls": keys[2],
+                "predictor": keys[3],
+                "objective": keys[4],
+            }
             n_sub = g["n_subjects"].max() if "n_subjects" in g else np.nan
             rows.append(
                 [
                     model,
-                    {"yes": "yes", "no": "no"}.get(pretrain, "–"),
+                    {"yes": "yes", "no": "no", "matched": "no"}.get(pretrain, "–"),
                     _config(info),
                     f"{len(g)}" + ("" if pd.isna(n_sub) else f" × {int(n_sub)} subj."),
                     _pct(g["window_accuracy"]),
@@ -232,11 +246,14 @@ def make_report(results_csv, out_dir=None) -> Path:
         if len(sp):
             lines += ["### Stage 1 change (yes − no, same backbone, seed and subject; points)", ""]
             rows = []
-            for (model, lam, pred), g in sp.groupby(
-                ["model", "lambda_cls", "predictor"], sort=False
+            for (model, lam, pred, objective), g in sp.groupby(
+                ["model", "lambda_cls", "predictor", "objective"], sort=False
             ):
                 s = su[
-                    (su["model"] == model) & (su["lambda_cls"] == lam) & (su["predictor"] == pred)
+                    (su["model"] == model)
+                    & (su["lambda_cls"] == lam)
+                    & (su["predictor"] == pred)
+                    & (su["objective"] == objective)
                 ]
                 by_subject = s.groupby("subject")[["delta_window", "delta_trial"]].mean()
                 gain = study_gain(dataset, protocol, model)
@@ -248,7 +265,14 @@ def make_report(results_csv, out_dir=None) -> Path:
                 rows.append(
                     [
                         model,
-                        f"λ={lam}, {pred}",
+                        _config(
+                            {
+                                "pretrain": "yes",
+                                "lambda_cls": lam,
+                                "predictor": pred,
+                                "objective": objective,
+                            }
+                        ),
                         _pts(g["delta_window"]),
                         _k_of_n(g["delta_window"]),
                         _pts(g["delta_trial"]),
@@ -284,7 +308,7 @@ def make_report(results_csv, out_dir=None) -> Path:
             ]
 
         # Ablations: several lambda_cls or predictors for one backbone.
-        tlp = block[block["pretrain"] == "yes"]
+        tlp = block[(block["pretrain"] == "yes") & (block["objective"] == "full")]
         for param, other in [("lambda_cls", "predictor"), ("predictor", "lambda_cls")]:
             abl = tlp.groupby(["model", other]).filter(lambda g, p=param: g[p].nunique() > 1)
             if abl.empty:
@@ -297,6 +321,8 @@ def make_report(results_csv, out_dir=None) -> Path:
             lines += _table(["model", other, param, "seeds", "window acc", "trial acc"], rows)
             lines.append("")
 
+    if not frame.empty:
+        lines += claims_section(frame) + training_section(frame)
     fig_path = out_dir / "gains.png"
     _plot_gains(seed_pairs, fig_path)
     lines += [

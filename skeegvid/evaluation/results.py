@@ -21,7 +21,7 @@ import pandas as pd
 
 from .protocols import RESULT_COLUMNS
 
-__all__ = ["EXTRA_COLUMNS", "KEY", "NA"]
+__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES"]
 
 #: The columns that identify one run (a finished run is skipped on resume).
 KEY = [
@@ -32,13 +32,26 @@ KEY = [
     "seed",
     "lambda_cls",
     "predictor",
+    "objective",
     "fold",
     "budget",
 ]
 #: Columns the runner adds after :data:`RESULT_COLUMNS`.
-EXTRA_COLUMNS = ["lambda_cls", "predictor", "fold", "budget", "max_epochs", "patience", "device"]
-#: Placeholder of ``lambda_cls``/``predictor`` where they do not apply.
+EXTRA_COLUMNS = [
+    "lambda_cls",
+    "predictor",
+    "objective",
+    "fold",
+    "budget",
+    "max_epochs",
+    "patience",
+    "device",
+]
+#: Placeholder of ``lambda_cls``/``predictor``/``objective`` where they do not apply.
 NA = "-"
+#: Stage 1 objectives: every term (``lambda_cls=0`` in it is latent-only), or CE only.
+OBJECTIVES = ("full", "ce")
+FULL = "full"
 
 
 def _fmt_lambda(value) -> str:
@@ -51,12 +64,22 @@ def _read_results(path: Path) -> pd.DataFrame:
     if not path.is_file() or path.stat().st_size == 0:
         return pd.DataFrame(columns=[*RESULT_COLUMNS, *EXTRA_COLUMNS])
     # keep_default_na=False: "n/a" (the anchors' pretrain label) must stay a string.
-    return pd.read_csv(
+    frame = pd.read_csv(
         path,
-        dtype={"subject": str, "fold": str, "lambda_cls": str, "predictor": str, "pretrain": str},
+        dtype={
+            "subject": str,
+            "fold": str,
+            "lambda_cls": str,
+            "predictor": str,
+            "pretrain": str,
+            "objective": str,
+        },
         keep_default_na=False,
         na_values=[""],
     )
+    if "objective" not in frame:  # files written before the Stage 1 objective ablation
+        frame["objective"] = [FULL if p == "yes" else NA for p in frame["pretrain"]]
+    return frame
 
 
 def _done_keys(frame: pd.DataFrame) -> set[tuple[str, ...]]:

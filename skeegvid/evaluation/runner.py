@@ -7,21 +7,35 @@ soon as it ends (``results.json`` mirrors it). A run whose key is already in
 the file is skipped, so an interrupted benchmark resumes where it stopped.
 
 Run key: ``(dataset, protocol, model, pretrain, seed, lambda_cls, predictor,
-fold, budget)``; ``fold`` is ``"all"`` for the pooled protocol and the
-subject (the held-out one for LOSO) otherwise, so within-subject and LOSO
+objective, fold, budget)``; ``fold`` is ``"all"`` for the pooled protocol and
+the subject (the held-out one for LOSO) otherwise, so within-subject and LOSO
 resume per subject.
+
+Arms (``pretrain``): ``"no"`` is the plain backbone (supervised only);
+``"yes"`` runs Stage 1 then Stage 2; ``"matched"`` is the compute-matched
+plain baseline, the plain backbone trained for as many epochs as the paired
+Stage 1 run's two stages together (same seed and fold; it runs after it and
+reads its epochs from the results file), with the best validation epoch
+restored, so that a Stage 1 gain cannot be just more training.
 
 Budgets (SPEC §10 is ``"paper"``):
 
-=========  ==========  ========  =============  ===============================
-budget     max_epochs  patience  default seeds  meant for
-=========  ==========  ========  =============  ===============================
-quick      30          10        0, 1, 2        a 2-core CPU (hours, not days)
-paper      10,000      100       0 .. 4         the study's policy, on a GPU
-=========  ==========  ========  =============  ===============================
+=========  ==========  ========  ===========  =============  =====================
+budget     max_epochs  patience  lr S1 / S2   default seeds  meant for
+=========  ==========  ========  ===========  =============  =====================
+quick      30          10        3e-4 / 1e-4  0, 1, 2        a 2-core CPU, a first look
+cpu        150         10        1e-3 / 1e-3  0 .. 4         a 2-core CPU, converged
+paper      10,000      100       3e-4 / 1e-4  0 .. 4         the study's policy, on a GPU
+=========  ==========  ========  ===========  =============  =====================
 
-Both stages use the budget's cap and patience; early stopping watches the
-validation loss on 20 % of the TRAINING events and restores the best epoch.
+Both stages use the budget's cap, patience and learning rates; early stopping
+watches 20 % of the TRAINING events (Stage 1: its selection score, Stage 2:
+the validation loss) and restores the best epoch. Under ``cpu`` both stages
+of EEGNet and ShallowFBCSPNet stop on a plateau well before the cap on 2b
+(``results.csv`` records the epochs and the restored epoch of each stage,
+and ``hit_max_epochs``). The input standardisation is the estimators'
+``scaling="channel"``, fitted on the training events only (not the
+validation events split off inside ``fit``).
 
 The results file's format is :mod:`~skeegvid.evaluation.results`;
 :func:`~skeegvid.evaluation.report.make_report` turns it into ``report.md``
@@ -39,10 +53,20 @@ import pandas as pd
 
 from .data import _resolve_dataset, load_dataset
 from .protocols import leave_one_subject_out, pooled_cross_session, within_subject
-from .results import NA, _append, _done_keys, _fmt_lambda, _log_invocation, _read_results
+from .results import (
+    FULL,
+    NA,
+    OBJECTIVES,
+    _append,
+    _done_keys,
+    _fmt_lambda,
+    _log_invocation,
+    _read_results,
+)
 
 __all__ = [
     "ANCHORS",
+    "ARMS",
     "BUDGETS",
     "DEFAULT_MODELS",
     "NETWORKS",
@@ -66,8 +90,17 @@ DEFAULT_MODELS = (*NETWORKS, *ANCHORS)
 
 #: Training caps per budget.
 BUDGETS = {
-    "quick": {"max_epochs": 30, "patience": 10, "seeds": (0, 1, 2)},
-    "paper": {"max_epochs": 10_000, "patience": 100, "seeds": (0, 1, 2, 3, 4)},
+    "quick": {"max_epochs": 30, "patience": 10, "seeds": (0, 1, 2), "lr": (3e-4, 1e-4)},
+    "cpu": {"max_epochs": 150, "patience": 10, "seeds": (0, 1, 2, 3, 4), "lr": (1e-3, 1e-3)},
+    "paper": {"max_epochs": 10_000, "patience": 100, "seeds": (0, 1, 2, 3, 4), "lr": (3e-4, 1e-4)},
+}
+#: Values of ``run_benchmark(pretrain=...)`` -> the arms run.
+ARMS = {
+    "both": ("no", "yes"),
+    "yes": ("yes",),
+    "no": ("no",),
+    "matched": ("matched",),
+    "all": ("no", "yes", "matched"),
 }
 #: Protocol name -> protocol function.
 PROTOCOLS = {
@@ -88,6 +121,7 @@ def make_estimator(
     device: str = "cpu",
     lambda_cls: float = 0.1,
     predictor: str = "rope",
+    objective: str = FULL,
     grid_shape=None,
     max_epochs: int | None = None,
     patience: int | None = None,
@@ -113,6 +147,9 @@ def make_estimator(
     device : str
     lambda_cls : float
     predictor : {"rope", "lstm", "gru", "transformer"}
+    objective : {"full", "ce"}
+        Stage 1 objective: every term, or the weak-label CE alone
+        (``lambda_latent = lambda_cos = lambda_var = lambda_cov = 0``).
     grid_shape : (int, int), optional
         Passed to :class:`~skeegvid.EEGVIDClassifier` (coordinate loss on).
     max_epochs, patience : int, optional
@@ -120,8 +157,9 @@ def make_estimator(
     verbose : int
         skorch's epoch log.
     **params
-        Extra parameters of :class:`~skeegvid.EEGVIDClassifier` (and of the
-        pretrainer where it has them), e.g. ``batch_size``.
+        Extra parameters of :class:`~skeegvid.EEGVIDClassifier` and of the
+        :class:`~skeegvid.TLPPretrainer`, each given to the estimators that
+        have it (e.g. ``batch_size`` to both, ``heads`` to Stage 1).
 
     Returns
     -------
@@ -144,28 +182,54 @@ def make_estimator(
     from ..preprocessing import make_preprocessing
     from ..pretrain import TLPPretrainer
 
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}.")
     caps = {
         "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
         "patience": int(patience or BUDGETS[budget]["patience"]),
     }
+    lr1, lr2 = BUDGETS[budget]["lr"]
     common = dict(
         sfreq=float(sfreq),
         window_size=window,
+        # per-channel standardisation measured on the training events only
+        scaling="channel",
         device=device,
         random_state=seed,
         verbose=verbose,
         **caps,
     )
+    stage1_names, stage2_names = (
+        set(TLPPretrainer().get_params()),
+        set(EEGVIDClassifier().get_params()),
+    )
+    unknown = sorted(set(params) - stage1_names - stage2_names)
+    if unknown:
+        raise ValueError(f"Unknown estimator parameters {unknown}.")
     stage1 = False
     if pretrain:
-        shared = {k: v for k, v in params.items() if k in TLPPretrainer().get_params()}
-        stage1 = TLPPretrainer(
-            NETWORKS[model], lambda_cls=float(lambda_cls), predictor=predictor, **common, **shared
-        )
+        shared = {k: v for k, v in params.items() if k in stage1_names}
+        ce_only = {"lambda_latent": 0.0, "lambda_cos": 0.0, "lambda_var": 0.0, "lambda_cov": 0.0}
+        stage1_params = {
+            "lambda_cls": float(lambda_cls),
+            "predictor": predictor,
+            "lr": lr1,
+            **common,
+            **(ce_only if objective == "ce" else {}),
+            **shared,  # explicit parameters win over the budget's
+        }
+        stage1 = TLPPretrainer(NETWORKS[model], **stage1_params)
+    stage2_params = {k: v for k, v in params.items() if k in stage2_names}
     clf = EEGVIDClassifier(
-        NETWORKS[model], pretrain=stage1, grid_shape=grid_shape, **common, **params
+        NETWORKS[model],
+        pretrain=stage1,
+        grid_shape=grid_shape,
+        **{"lr": lr2, **common, **stage2_params},
     )
-    return Pipeline([("preprocessing", make_preprocessing(float(sfreq))), ("classifier", clf)])
+    # No standardisation step here: fitted on every training trial, it would see
+    # the validation events that the estimator splits off inside fit (SPEC §2).
+    preprocessing = make_preprocessing(float(sfreq), standardize=False)
+    return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
 
 
 # -- arguments ---------------------------------------------------------------------------
@@ -194,22 +258,41 @@ def _parse_list(text, cast=str) -> list | None:
 
 
 # -- runner --------------------------------------------------------------------------
-def _plan(models, pretrain, seeds, lambdas, predictors, folds):
-    """Runs in order: per seed, per model, the plain run then its Stage 1 variants."""
-    modes = {"both": ("no", "yes"), "yes": ("yes",), "no": ("no",)}[pretrain]
+def _plan(models, pretrain, seeds, lambdas, predictors, objectives, folds):
+    """Runs in order: per seed, model and fold, the plain run, its Stage 1 variants, then
+    the compute-matched plain run (which needs the first Stage 1 variant's epochs).
+
+    Yields ``(model, arm, seed, lambda_cls, predictor, objective, fold)``.
+    """
     for seed in seeds:
         for model in models:
             for fold in folds:
                 if model in ANCHORS:
-                    yield model, "n/a", seed, NA, NA, fold
+                    yield model, "n/a", seed, NA, NA, NA, fold
                     continue
-                for mode in modes:
-                    if mode == "no":
-                        yield model, "no", seed, NA, NA, fold
-                    else:
-                        for lam in lambdas:
-                            for pred in predictors:
-                                yield model, "yes", seed, _fmt_lambda(lam), pred, fold
+                for arm in ARMS[pretrain]:
+                    if arm in ("no", "matched"):
+                        yield model, arm, seed, NA, NA, NA, fold
+                        continue
+                    for lam in lambdas:
+                        for pred in predictors:
+                            for objective in objectives:
+                                yield model, "yes", seed, _fmt_lambda(lam), pred, objective, fold
+
+
+def _matched_epochs(csv: Path, key: dict) -> int | None:
+    """Stage 1 + Stage 2 epochs of the paired Stage 1 run in ``csv`` (None if not there)."""
+    frame = _read_results(csv)
+    if frame.empty:
+        return None
+    mask = pd.Series(True, index=frame.index)
+    for column, value in key.items():
+        mask &= frame[column].astype(str) == str(value)
+    rows = frame[mask]
+    if rows.empty or rows["stage1_epochs"].isna().all():
+        return None
+    first = rows.iloc[0]
+    return int(first["stage1_epochs"]) + int(first["stage2_epochs"])
 
 
 def run_benchmark(
@@ -225,6 +308,7 @@ def run_benchmark(
     subjects=None,
     lambda_cls=None,
     predictor=None,
+    objective=None,
     max_epochs: int | None = None,
     patience: int | None = None,
     data_path=None,
@@ -246,8 +330,10 @@ def run_benchmark(
     protocol : {"pooled", "within", "loso"}
     models : list of str
         Network names (:data:`NETWORKS`) and anchors (:data:`ANCHORS`).
-    pretrain : {"both", "yes", "no"}
-        Which Stage 1 settings to run for the networks.
+    pretrain : {"both", "yes", "no", "matched", "all"}
+        Which arms to run for the networks: ``"both"`` = plain and Stage 1,
+        ``"all"`` adds the compute-matched plain run (see the module
+        docstring).
     seeds : list of int or str, optional
         E.g. ``"0-4"``; default the budget's seeds.
     budget : {"quick", "paper"}
@@ -261,6 +347,8 @@ def run_benchmark(
         Stage 1 guidance weights (default ``[0.1]``); several = ablation.
     predictor : list of str, optional
         Stage 1 predictors (default ``["rope"]``); several = ablation.
+    objective : list of str, optional
+        Stage 1 objectives (default ``["full"]``; ``"ce"`` is CE-only).
     max_epochs, patience : int, optional
         Override the budget's caps (recorded in the results).
     estimator_params : dict, optional
@@ -278,8 +366,8 @@ def run_benchmark(
     """
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {list(PROTOCOLS)}, got {protocol!r}.")
-    if pretrain not in ("both", "yes", "no"):
-        raise ValueError(f"pretrain must be 'both', 'yes' or 'no', got {pretrain!r}.")
+    if pretrain not in ARMS:
+        raise ValueError(f"pretrain must be one of {list(ARMS)}, got {pretrain!r}.")
     if budget not in BUDGETS:
         raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}.")
     models = _parse_list(models) or list(DEFAULT_MODELS)
@@ -290,6 +378,10 @@ def run_benchmark(
     subjects = _parse_ints(subjects)
     lambdas = _parse_list(lambda_cls, float) or [0.1]
     predictors = _parse_list(predictor) or ["rope"]
+    objectives = _parse_list(objective) or [FULL]
+    bad = [o for o in objectives if o not in OBJECTIVES]
+    if bad:
+        raise ValueError(f"Unknown objectives {bad}; choose from {list(OBJECTIVES)}.")
     caps = {
         "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
         "patience": int(patience or BUDGETS[budget]["patience"]),
@@ -323,16 +415,16 @@ def run_benchmark(
             "subjects": subjects,
             "lambda_cls": lambdas,
             "predictor": predictors,
+            "objective": objectives,
         },
     )
 
     done = _done_keys(_read_results(csv))
-    plan = list(_plan(models, pretrain, seeds, lambdas, predictors, folds))
+    plan = list(_plan(models, pretrain, seeds, lambdas, predictors, objectives, folds))
     todo = [
         run
         for run in plan
-        if (name, protocol, run[0], run[1], str(run[2]), run[3], run[4], str(run[5]), budget)
-        not in done
+        if (name, protocol, run[0], run[1], str(run[2]), *run[3:6], str(run[6]), budget) not in done
     ]
     log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if verbose else (lambda msg: None)
     log(
@@ -342,16 +434,39 @@ def run_benchmark(
     )
 
     func = PROTOCOLS[protocol]
-    for i, (model, mode, seed, lam, pred, fold) in enumerate(todo, 1):
+    for i, (model, mode, seed, lam, pred, objective, fold) in enumerate(todo, 1):
         label = (
             f"[{i}/{len(todo)}] {protocol} {model} pretrain={mode}"
-            + (f" lambda_cls={lam} predictor={pred}" if mode == "yes" else "")
+            + (f" lambda_cls={lam} predictor={pred} objective={objective}" if mode == "yes" else "")
             + f" seed={seed}"
             + ("" if fold == "all" else f" subject={fold}")
         )
+        run_caps = dict(caps)
+        if mode == "matched":
+            paired = {
+                "dataset": name,
+                "protocol": protocol,
+                "model": model,
+                "pretrain": "yes",
+                "seed": seed,
+                "lambda_cls": _fmt_lambda(lambdas[0]),
+                "predictor": predictors[0],
+                "objective": FULL if FULL in objectives else objectives[0],
+                "fold": fold,
+                "budget": budget,
+            }
+            epochs = _matched_epochs(csv, paired)
+            if epochs is None:
+                log(f"{label}: skipped, its paired Stage 1 run is not in {csv} yet.")
+                continue
+            # every epoch runs (patience = the cap); the best validation epoch is restored
+            run_caps = {"max_epochs": epochs, "patience": epochs}
+            label += f" ({epochs} epochs)"
         log(label + " ...")
 
-        def factory(s, model=model, mode=mode, lam=lam, pred=pred):
+        def factory(
+            s, model=model, mode=mode, lam=lam, pred=pred, objective=objective, run_caps=run_caps
+        ):
             return make_estimator(
                 model,
                 pretrain=mode == "yes",
@@ -361,8 +476,9 @@ def run_benchmark(
                 device=device,
                 lambda_cls=0.1 if lam == NA else float(lam),
                 predictor="rope" if pred == NA else pred,
+                objective=FULL if objective == NA else objective,
                 grid_shape=grid,
-                **caps,
+                **run_caps,
                 **(estimator_params or {}),
             )
 
@@ -382,14 +498,26 @@ def run_benchmark(
             log(f"    FAILED ({type(err).__name__}: {err}); logged to {out / 'errors.log'}")
             continue
         rows = rows.assign(
-            lambda_cls=lam, predictor=pred, fold=str(fold), budget=budget, device=device, **caps
+            lambda_cls=lam,
+            predictor=pred,
+            objective=objective,
+            fold=str(fold),
+            budget=budget,
+            device=device,
+            **run_caps,
         )
         _append(csv, rows)
         first = rows.iloc[0]
         win = first["window_accuracy"]
+        epochs_note = "".join(
+            f", {stage} epochs {int(first[f'{stage}_epochs'])}"
+            f" (best {int(first[f'{stage}_best_epoch'])})"
+            for stage in ("stage1", "stage2")
+            if not pd.isna(first[f"{stage}_epochs"])
+        )
         log(
             f"    window acc {'-' if pd.isna(win) else f'{win:.4f}'}, trial acc "
-            f"{first['trial_accuracy']:.4f}, fit {first['fit_time']:.1f} s, "
+            f"{first['trial_accuracy']:.4f}, fit {first['fit_time']:.1f} s{epochs_note}, "
             f"total {time.perf_counter() - start:.1f} s"
         )
     return _read_results(csv)

@@ -12,7 +12,14 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-__all__ = ["coordinate_loss", "keep_loss", "latent_prediction_loss"]
+__all__ = [
+    "coordinate_loss",
+    "decorrelation_loss",
+    "keep_loss",
+    "latent_prediction_loss",
+    "normalize_targets",
+    "variance_loss",
+]
 
 _COS_EPS = 1e-8
 
@@ -59,6 +66,78 @@ def latent_prediction_loss(
     cos = (1.0 - F.cosine_similarity(s_hat, target, dim=-1, eps=_COS_EPS)).mean()
     total = lambda_latent * mse + lambda_cos * cos
     return total, {"latent_mse": mse.detach(), "latent_cos": cos.detach()}
+
+
+def normalize_targets(s_target: torch.Tensor, norm: str | None) -> torch.Tensor:
+    """Normalise EMA target latents, as I-JEPA does, so the loss cannot drift in scale.
+
+    Parameters
+    ----------
+    s_target : tensor of shape (B, d)
+    norm : {"layer", None}
+        ``"layer"``: each target is standardised over its ``d`` features
+        (``F.layer_norm`` without affine parameters), so its mean squared
+        value is 1 whatever the EMA encoder's scale; ``None``: raw targets
+        (the study's objective, whose raw error grows with the target's
+        variance during training).
+
+    Returns
+    -------
+    tensor of shape (B, d)
+    """
+    if norm is None:
+        return s_target
+    if norm != "layer":
+        raise ValueError(f"target_norm must be 'layer' or None, got {norm!r}.")
+    return F.layer_norm(s_target, s_target.shape[-1:])
+
+
+def variance_loss(latents: torch.Tensor, *, target_std: float = 1.0) -> torch.Tensor:
+    """Hinge on each latent dimension's batch standard deviation (VICReg's variance term).
+
+    ``mean_j relu(target_std - std_j)``: zero once every dimension varies across
+    the batch by at least ``target_std``; it grows as the latents collapse toward
+    a constant, which a predictor could otherwise forecast trivially.
+
+    Parameters
+    ----------
+    latents : tensor of shape (B, d)
+        Online-encoder latents of the batch.
+    target_std : float, default=1.0
+
+    Returns
+    -------
+    scalar tensor (0 with a graph when ``B < 2``)
+    """
+    if latents.shape[0] < 2:
+        return latents.sum() * 0.0
+    std = torch.sqrt(latents.var(dim=0) + 1e-4)
+    return F.relu(target_std - std).mean()
+
+
+def decorrelation_loss(latents: torch.Tensor) -> torch.Tensor:
+    """Mean squared off-diagonal correlation of the latent dimensions over the batch.
+
+    A scale-free form of VICReg's covariance term: 0 when the dimensions are
+    uncorrelated, 1 when they all carry the same signal (a rank-1 collapse that
+    the variance hinge alone does not see).
+
+    Parameters
+    ----------
+    latents : tensor of shape (B, d)
+
+    Returns
+    -------
+    scalar tensor (0 with a graph when ``B < 2`` or ``d < 2``)
+    """
+    n, d = latents.shape
+    if n < 2 or d < 2:
+        return latents.sum() * 0.0
+    x = latents - latents.mean(dim=0, keepdim=True)
+    x = x / torch.sqrt(x.pow(2).mean(dim=0, keepdim=True) + 1e-4)
+    corr = (x.T @ x) / n
+    off = corr - torch.diag(torch.diagonal(corr))
+    return off.pow(2).sum() / (d * (d - 1))
 
 
 def coordinate_loss(

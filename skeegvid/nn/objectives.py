@@ -12,13 +12,27 @@ import torch.nn.functional as F
 from torch import nn
 
 from .diagnostics import latent_diagnostics
-from .losses import coordinate_loss, keep_loss, latent_prediction_loss
+from .losses import (
+    coordinate_loss,
+    decorrelation_loss,
+    keep_loss,
+    latent_prediction_loss,
+    variance_loss,
+)
 
 __all__ = ["Stage1Criterion", "Stage2Criterion"]
 
 
 class Stage1Criterion(nn.Module):
-    """``L_S1 = l_latent * MSE + l_cos * (1 - cos) + lambda_cls * CE(o_aux, h_t)``.
+    """``L_S1 = l_latent * MSE + l_cos * (1 - cos) + l_var * V + l_cov * R + lambda_cls * CE``.
+
+    ``MSE`` and ``cos`` compare the prediction with the (normalised) EMA
+    target; ``V`` (:func:`~skeegvid.nn.losses.variance_loss`) and ``R``
+    (:func:`~skeegvid.nn.losses.decorrelation_loss`) keep the online latents
+    of the current windows spread over the batch and over their dimensions,
+    so that they cannot collapse to a constant that predicts itself; ``CE``
+    is the weak label guidance on the auxiliary logits (skipped for a batch
+    holding unlabelled rows, ``y < 0``).
 
     Besides the terms, the result holds the detached latent diagnostics of
     :func:`~skeegvid.nn.diagnostics.latent_diagnostics` (scale-free error,
@@ -30,15 +44,25 @@ class Stage1Criterion(nn.Module):
     lambda_cos : float, default=0.1
     lambda_cls : float, default=0.1
         Weight of the weak label guidance; 0 is latent-only prediction.
+    lambda_var, lambda_cov : float, default=0.0
+        Weights of the variance hinge and the decorrelation term (the
+        estimators set their own defaults).
     """
 
     def __init__(
-        self, lambda_latent: float = 1.0, lambda_cos: float = 0.1, lambda_cls: float = 0.1
+        self,
+        lambda_latent: float = 1.0,
+        lambda_cos: float = 0.1,
+        lambda_cls: float = 0.1,
+        lambda_var: float = 0.0,
+        lambda_cov: float = 0.0,
     ):
         super().__init__()
         self.lambda_latent = lambda_latent
         self.lambda_cos = lambda_cos
         self.lambda_cls = lambda_cls
+        self.lambda_var = lambda_var
+        self.lambda_cov = lambda_cov
 
     def forward(self, out: dict, y: torch.Tensor) -> dict:
         """Compute the loss and its terms."""
@@ -49,8 +73,17 @@ class Stage1Criterion(nn.Module):
             lambda_cos=self.lambda_cos,
         )
         result = {"latent_mse": parts["latent_mse"], "latent_cos": parts["latent_cos"]}
-        if "s_current" in out:  # detached, scale-free diagnostics (logged, never optimised)
-            result.update(latent_diagnostics(out["s_hat"], out["s_target"], out["s_current"]))
+        online = out.get("s_current")
+        if online is not None:
+            var = variance_loss(online)
+            cov = decorrelation_loss(online)
+            result["latent_var"], result["latent_cov"] = var.detach(), cov.detach()
+            if self.lambda_var:
+                total = total + self.lambda_var * var
+            if self.lambda_cov:
+                total = total + self.lambda_cov * cov
+            # detached, scale-free diagnostics (logged, never optimised)
+            result.update(latent_diagnostics(out["s_hat"], out["s_target"], online))
         aux = out.get("aux_logits")
         if aux is not None and y is not None and bool((y >= 0).all()):
             ce = F.cross_entropy(aux, y)
@@ -60,6 +93,30 @@ class Stage1Criterion(nn.Module):
                 total = total + self.lambda_cls * ce
         result["loss"] = total
         return result
+
+    def selection_score(self, terms: dict[str, float]) -> float:
+        """The checkpoint-selection score of one epoch from its mean terms.
+
+        The objective with the scale-free ``latent_nmse`` (the error divided by
+        the target's batch variance) in place of the raw MSE: comparable
+        across epochs whatever the EMA target's scale, and high when the
+        targets collapse (their variance goes to 0), where the raw MSE is low.
+
+        Parameters
+        ----------
+        terms : dict
+            Epoch means of the terms (keys as in :meth:`forward`'s result);
+            missing terms count as 0.
+
+        Returns
+        -------
+        float
+            Lower is better.
+        """
+        get = lambda key: float(terms.get(key, 0.0) or 0.0)  # noqa: E731
+        score = self.lambda_latent * get("latent_nmse") + self.lambda_cos * get("latent_cos")
+        score += self.lambda_var * get("latent_var") + self.lambda_cov * get("latent_cov")
+        return score + self.lambda_cls * get("cls")
 
 
 class Stage2Criterion(nn.Module):

@@ -32,6 +32,7 @@ BACKBONE_ALIASES: dict[str, str] = {
     "eegvidencoder": "EEGVIDEncoder",
 }
 
+
 def _local_models() -> dict[str, type]:
     from .encoder import EEGVIDEncoder
 

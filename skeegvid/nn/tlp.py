@@ -22,6 +22,7 @@ from torch import nn
 
 from .data import ContextBatch
 from .ema import ema_update, make_ema_copy
+from .losses import normalize_targets
 
 __all__ = ["TLPDecoder", "TLPModule", "WindowClassifier", "load_matching_state"]
 
@@ -43,6 +44,11 @@ class TLPModule(nn.Module):
         ``history (B, K, d) -> (c (B, d), aux_logits (B, n_classes) or None)``.
     predictor : nn.Module
         ``(history (B, K, d), c (B, d)) -> (s_hat (B, d), w (B, d))``.
+    target_norm : {"layer", None}, default=None
+        Normalisation of the EMA targets (see
+        :func:`~skeegvid.nn.losses.normalize_targets`); ``"layer"`` fixes
+        their scale, as I-JEPA does, so the latent loss is comparable
+        across epochs.
 
     Notes
     -----
@@ -51,8 +57,16 @@ class TLPModule(nn.Module):
     and is updated only through :meth:`update_target`.
     """
 
-    def __init__(self, encoder: nn.Module, intent: nn.Module, predictor: nn.Module):
+    def __init__(
+        self,
+        encoder: nn.Module,
+        intent: nn.Module,
+        predictor: nn.Module,
+        target_norm: str | None = None,
+    ):
         super().__init__()
+        normalize_targets(torch.zeros(1, 2), target_norm)  # fail early on a bad value
+        self.target_norm = target_norm
         self.encoder = encoder
         self.target_encoder = make_ema_copy(encoder)
         self.intent = intent
@@ -83,8 +97,9 @@ class TLPModule(nn.Module):
         -------
         dict
             ``history`` (B, K, d), ``s_current`` = S_t, ``c``, ``aux_logits``,
-            ``s_hat``, ``w``; with targets also ``s_target`` (B, d, zeros where
-            there is no next window) and ``has_target`` (B,) bool.
+            ``s_hat``, ``w``; with targets also ``s_target`` (B, d, normalised
+            by ``target_norm``, zeros where there is no next window) and
+            ``has_target`` (B,) bool.
         """
         if with_target is None:
             with_target = True
@@ -106,9 +121,10 @@ class TLPModule(nn.Module):
             s_target = torch.zeros_like(s_hat)
             if bool(has_target.any()):
                 with torch.no_grad():
-                    s_target[has_target] = _encode(
-                        self.target_encoder, batch.windows, batch.target[has_target]
-                    ).to(s_hat.dtype)
+                    encoded = _encode(self.target_encoder, batch.windows, batch.target[has_target])
+                    # getattr: modules pickled before target_norm existed used raw targets
+                    norm = getattr(self, "target_norm", None)
+                    s_target[has_target] = normalize_targets(encoded, norm).to(s_hat.dtype)
             out["s_target"] = s_target.detach()
             out["has_target"] = has_target
         return out
@@ -131,10 +147,22 @@ class TLPDecoder(nn.Module):
     latent_dim : int
         Width ``d`` of the latents (the decoder input is ``3 d``).
     dropout : float, default=0.1
+    keep : bool, default=True
+        Encode the next window's EMA target in training, for the keep loss.
+        ``False`` is the plain (no Stage 1) arm: the same architecture trained
+        with supervision only, so no target encoder runs.
     """
 
-    def __init__(self, tlp: TLPModule, n_outputs: int, latent_dim: int, dropout: float = 0.1):
+    def __init__(
+        self,
+        tlp: TLPModule,
+        n_outputs: int,
+        latent_dim: int,
+        dropout: float = 0.1,
+        keep: bool = True,
+    ):
         super().__init__()
+        self.keep = keep
         self.tlp = tlp
         self.classifier = nn.Sequential(
             nn.LayerNorm(3 * latent_dim),
@@ -152,7 +180,7 @@ class TLPDecoder(nn.Module):
     def forward(self, batch: ContextBatch) -> dict:
         """Logits per context, and the keep-loss terms in training."""
         # The future window feeds only the keep loss, only in training.
-        out = self.tlp(batch, with_target=self.training)
+        out = self.tlp(batch, with_target=self.training and getattr(self, "keep", True))
         out["logits"] = self.classifier(TLPModule.features(out))
         return out
 

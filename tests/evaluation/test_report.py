@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import matplotlib
+import pytest
 
 from skeegvid.evaluation.report import make_report
 
@@ -44,3 +45,28 @@ def test_report_leaves_the_matplotlib_backend_alone(results_csv, tmp_path, monke
     monkeypatch.setattr(matplotlib, "use", no_backend_switch)
     make_report(results_csv, tmp_path)
     assert (tmp_path / "gains.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_claims_report_paired_statistics(results_csv, tmp_path):
+    from skeegvid.evaluation.claims import claim_rows, paired_stats
+    from skeegvid.evaluation.report import make_report
+    from skeegvid.evaluation.results import _read_results
+
+    stats = paired_stats([0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
+    assert stats["k"] == 6 and stats["n"] == 6
+    assert stats["mean"] == pytest.approx(0.035)
+    assert 0 < stats["low"] < stats["mean"] < stats["high"]
+    assert stats["p"] == pytest.approx(0.03125)  # exact two-sided signed-rank, n=6
+    null = paired_stats([-0.02, 0.02, -0.01, 0.01])
+    assert null["low"] < 0 < null["high"]
+
+    frame = _read_results(results_csv)
+    rows = {(r["claim"], r["model"]): r for r in claim_rows(frame)}
+    pooled = rows[("Stage 1 helps (vs plain)", "eegnet")]
+    # fixture: subject 1 deltas +0.05, -0.05, +0.02; subject 2 +0.01, +0.02, -0.01
+    assert pooled["window"]["n"] == 6 and pooled["window"]["k"] == 4
+    assert pooled["window"]["mean"] == pytest.approx(0.04 / 6)
+    text = make_report(results_csv, tmp_path).read_text()
+    assert "The study's claims on these runs" in text
+    assert "not held" in text  # the pooled fixture's interval spans 0
+    assert "**held**" in text  # within-subject eegvid: +6 points in every pair

@@ -12,21 +12,23 @@ from skeegvid.evaluation import runner
 from skeegvid.evaluation.runner import BUDGETS, _parse_ints, make_estimator, run_benchmark
 
 
-def _tiny_dataset(seed=0):
-    """2 subjects, sessions 01T/02E, class = 12 Hz power on channel 0, 64 Hz."""
+def _tiny_dataset(seed=0, sfreq=64.0):
+    """2 subjects, sessions 01T/02E, class = 12 Hz power on channel 0, 2-s trials."""
     rng = np.random.default_rng(seed)
-    t = np.arange(128) / 64.0
+    t = np.arange(int(2 * sfreq)) / sfreq
     X, y, meta = [], [], []
     for subject in (1, 2):
         for session in ("01T", "02E"):
             for i in range(16):
                 label = i % 2
-                x = rng.standard_normal((3, 128))
+                x = rng.standard_normal((3, len(t)))
                 x[0] += 3.0 * label * np.sin(2 * np.pi * 12 * t + rng.uniform(0, 6))
                 X.append(x)
                 y.append(label)
                 meta.append({"subject": subject, "session": session, "run": "0"})
-    return Bunch(X=np.stack(X), y=np.array(y), metadata=pd.DataFrame(meta), name="tiny", sfreq=64.0)
+    return Bunch(
+        X=np.stack(X), y=np.array(y), metadata=pd.DataFrame(meta), name="tiny", sfreq=sfreq
+    )
 
 
 def test_runner_resumes_and_skips_existing_keys(tmp_path, monkeypatch, capsys):
@@ -133,3 +135,46 @@ def test_parse_ints():
     assert _parse_ints("0-4") == [0, 1, 2, 3, 4]
     assert _parse_ints("1,3,5-6") == [1, 3, 5, 6]
     assert _parse_ints(None) is None
+
+
+def test_cpu_budget_channel_scaling_and_ce_only_objective():
+    est = make_estimator("eegnet", pretrain=True, seed=0, sfreq=250.0, budget="cpu")
+    params = est.get_params()
+    assert params["classifier__max_epochs"] == 150 and params["classifier__patience"] == 10
+    assert params["classifier__lr"] == params["classifier__pretrain__lr"] == 1e-3
+    # Standardisation happens inside the estimators, on the training events only.
+    assert params["classifier__scaling"] == params["classifier__pretrain__scaling"] == "channel"
+    assert [n for n, _ in est.named_steps["preprocessing"].steps][-1] == "standardize"
+    assert type(est.named_steps["preprocessing"].named_steps["standardize"]).__name__ == (
+        "FunctionTransformer"
+    )
+    ce = make_estimator("eegnet", pretrain=True, seed=0, sfreq=250.0, objective="ce")
+    pre = ce.get_params()["classifier__pretrain"]
+    assert (pre.lambda_latent, pre.lambda_cos, pre.lambda_var, pre.lambda_cov) == (0, 0, 0, 0)
+    assert pre.lambda_cls == 0.1
+    with pytest.raises(ValueError, match="objective"):
+        make_estimator("eegnet", pretrain=True, seed=0, sfreq=250.0, objective="latent")
+
+
+def test_runner_records_epochs_and_runs_the_compute_matched_arm(tmp_path):
+    data = _tiny_dataset(sfreq=100.0)  # above the 45 Hz low-pass; 2 windows per trial
+    kw = dict(
+        models="eegnet",
+        seeds="0",
+        out=tmp_path,
+        verbose=False,
+        max_epochs=3,
+        patience=2,
+        raise_errors=True,
+    )
+    frame = run_benchmark(data, "pooled", pretrain="all", **kw)
+    runs = frame[frame.subject == "all"].set_index("pretrain")
+    assert list(runs.index) == ["no", "yes", "matched"]
+    tlp, matched = runs.loc["yes"], runs.loc["matched"]
+    assert 1 <= tlp.stage1_best_epoch <= tlp.stage1_epochs <= 3
+    assert 1 <= tlp.stage2_best_epoch <= tlp.stage2_epochs <= 3
+    assert np.isnan(runs.loc["no"].stage1_epochs)
+    # The matched plain run trains as many epochs as the Stage 1 run's two stages together.
+    assert matched.max_epochs == tlp.stage1_epochs + tlp.stage2_epochs == matched.stage2_epochs
+    assert str(matched.hit_max_epochs) == "True" and matched.objective == "-"
+    assert tlp.objective == "full"
