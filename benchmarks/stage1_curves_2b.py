@@ -120,6 +120,9 @@ def main(argv=None) -> int:
     parser.add_argument("--subjects", type=int, nargs="+", default=None)
     parser.add_argument("--objective", default="new", choices=["new", "study"])
     parser.add_argument("--lr", type=float, default=1e-3, help="Stage 1 lr (the cpu budget's)")
+    parser.add_argument("--lambda-var", type=float, default=None, help="override (new objective)")
+    parser.add_argument("--lambda-cov", type=float, default=None, help="override (new objective)")
+    parser.add_argument("--tag", default="", help="suffix of the output files")
     parser.add_argument("--out", default="benchmarks/results")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -135,6 +138,8 @@ def main(argv=None) -> int:
         verbose=0,
         callbacks=[LinearProbe(seed=args.seed)],
         **(STUDY if args.objective == "study" else {}),
+        **({} if args.lambda_var is None else {"lambda_var": args.lambda_var}),
+        **({} if args.lambda_cov is None else {"lambda_cov": args.lambda_cov}),
     )
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -153,10 +158,13 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     suffix = "_study" if args.objective == "study" else ""
-    stem = out / f"stage1_curves_2b_{args.backbone.lower()}{suffix}"
+    stem = out / f"stage1_curves_2b_{args.backbone.lower()}{suffix}{args.tag}"
     command = (
         f"python benchmarks/stage1_curves_2b.py --backbone {args.backbone} "
         f"--epochs {args.epochs} --seed {args.seed} --objective {args.objective} --lr {args.lr:g}"
+        + ("" if args.lambda_var is None else f" --lambda-var {args.lambda_var:g}")
+        + ("" if args.lambda_cov is None else f" --lambda-cov {args.lambda_cov:g}")
+        + (f" --tag {args.tag}" if args.tag else "")
     )
     summary = {
         "command": command,
@@ -167,6 +175,11 @@ def main(argv=None) -> int:
         "best_epoch_latent_nmse": best_nmse,
         "best_epoch_selection": best_selection,
         "objective": args.objective,
+        "params": {
+            k: v
+            for k, v in pre.get_params().items()
+            if k.startswith(("lambda", "target", "selection", "heads", "lr"))
+        },
         "restored_epoch": restored,
         "probe_acc_at_restored": rows[restored - 1]["valid_probe_acc"],
         "epochs": rows,

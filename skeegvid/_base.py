@@ -140,6 +140,7 @@ class ContextEstimatorMixin:
         ema_decay: float | None,
         batch_counts: np.ndarray,
         selection=None,
+        monitor: str = "valid_loss",
         **criterion_params,
     ) -> None:
         """Train ``module`` with skorch on event batches; set ``module_`` and ``history_``.
@@ -148,9 +149,10 @@ class ContextEstimatorMixin:
         torch has one), a predefined validation split by whole events,
         per-term scores, early stopping with the best weights restored, and
         the EMA update when ``ema_decay`` is given. ``selection`` is a
-        ``score(terms) -> float`` that early stopping watches instead of the
-        validation loss (Stage 1; see
-        :meth:`~skeegvid.nn.objectives.Stage1Criterion.selection_score`).
+        ``score(terms) -> float`` recorded per epoch as ``*_selection``
+        (Stage 1; see
+        :meth:`~skeegvid.nn.objectives.Stage1Criterion.selection_score`), and
+        ``monitor`` what early stopping watches.
         """
         from skorch.helper import predefined_split
 
@@ -183,6 +185,7 @@ class ContextEstimatorMixin:
                 decay=ema_decay,
                 extra=self.callbacks,
                 selection=selection,
+                monitor=monitor if has_valid else "valid_loss",
             ),
             device=self.device,
             verbose=self.verbose,

@@ -47,13 +47,14 @@ def make_callbacks(
     decay: float | None,
     extra=None,
     selection=None,
+    monitor: str = "valid_loss",
 ) -> list:
     """Callbacks shared by both stages: EMA, per-term scores, early stopping.
 
     ``selection``: a ``score(terms) -> float`` (lower is better). When given,
-    each epoch also records ``valid_selection`` (``train_selection`` without a
-    validation split) and early stopping watches it instead of
-    ``valid_loss``.
+    each epoch also records ``<prefix>_selection`` for the training and
+    validation events. ``monitor`` is what early stopping watches
+    (``"valid_selection"`` to select by that score).
     """
     callbacks: list = []
     if decay is not None:
@@ -70,11 +71,11 @@ def make_callbacks(
                     ),
                 )
             )
-    monitor = "valid_loss"
     if selection is not None:
         for prefix in prefixes:
             callbacks.append((f"{prefix}_selection", SelectionScore(selection, terms, prefix)))
-        monitor = "valid_selection"
+    elif monitor.endswith("_selection"):
+        raise ValueError(f"monitor={monitor!r} needs a selection score.")
     if has_valid and patience is not None:
         callbacks.append(
             (

@@ -403,9 +403,9 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
             lambda_var=self.lambda_var,
             lambda_cov=self.lambda_cov,
         )
-        selection = None
-        if self.selection == "score":
-            selection = partial(Stage1Criterion.selection_score, Stage1Criterion(**weights))
+        # The score is always recorded; ``selection`` says what early stopping watches.
+        score = partial(Stage1Criterion.selection_score, Stage1Criterion(**weights))
+        monitor = "valid_selection" if self.selection == "score" else "valid_loss"
         with seeded(self.random_state):
             module = self.build_module(n_outputs)
             self._train_net(
@@ -420,7 +420,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 terms=STAGE1_TERMS if n_outputs else _UNLABELED_TERMS,
                 ema_decay=self.ema_decay,
                 batch_counts=counts[train_events] - 1,
-                selection=selection,
+                selection=score,
+                monitor=monitor,
                 **weights,
             )
         self.n_outputs_ = n_outputs

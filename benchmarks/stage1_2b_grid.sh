@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The Stage 1 grid of the settled BCI IV-2b table (issue 12), as resumable queues.
+#
+#   bash benchmarks/stage1_2b_grid.sh a   # EEGNet: arms x seeds 0-4, then its ablations
+#   bash benchmarks/stage1_2b_grid.sh b   # ShallowFBCSPNet arms x seeds 0-2, then quick-budget nets
+#   bash benchmarks/stage1_2b_grid.sh c   # within-subject and leave-one-subject-out
+#
+# Every command appends each finished run to its folder's results.csv and skips
+# the runs already there, so a queue stopped anywhere resumes where it stopped
+# when started again. Two queues can run at once on a 2-core machine (one torch
+# thread each); they write to different folders or to different runs of one.
+# The report (report.md with the claims, gains.png) is rewritten after each
+# command. Data: SKEEGVID_DATA or ../shared/data.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+RESULTS=benchmarks/results
+run() { skeegvid benchmark --dataset bciciv2b --threads 1 "$@"; }
+
+case "${1:-a}" in
+a)
+    out=$RESULTS/bciciv2b_pooled_cpu
+    # plain, TLP and the compute-matched plain arm
+    run --protocol pooled --budget cpu --models eegnet --pretrain all --seeds 0-4 --out $out
+    # ablations (the λ=0.1 RoPE full-objective runs above are their reference)
+    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
+        --objective ce --out $out
+    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
+        --lambda-cls 0,0.2,0.3 --out $out
+    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
+        --predictor lstm,gru,transformer --out $out
+    ;;
+b)
+    out=$RESULTS/bciciv2b_pooled_cpu
+    run --protocol pooled --budget cpu --models shallow --pretrain all --seeds 0-2 --out $out
+    out=$RESULTS/bciciv2b_pooled_quick_s1fix
+    run --protocol pooled --budget quick --models deep4,conformer,eegvid --pretrain both \
+        --seeds 0-2 --out $out
+    ;;
+c)
+    for protocol in within loso; do
+        run --protocol $protocol --budget cpu --models eegnet,shallow --pretrain both \
+            --seeds 0-2 --out $RESULTS/bciciv2b_${protocol}_cpu
+    done
+    ;;
+*)
+    echo "usage: $0 a|b|c" >&2
+    exit 2
+    ;;
+esac
