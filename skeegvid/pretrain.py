@@ -9,34 +9,15 @@ from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
+from .nn.heads import HEADS, head_kwargs
+from .nn.objectives import STAGE1_TERMS, UNLABELED_TERMS
 from .scaling import check_scaling
 from .validation import check_labels, to_windows
 
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 
-#: Loss terms of Stage 1 logged in the history (``train_<term>``, ``valid_<term>``).
-STAGE1_TERMS = [
-    "latent_mse",
-    "latent_cos",
-    "latent_var",
-    "latent_cov",
-    "latent_nmse",
-    "online_var",
-    "target_var",
-    "online_pr",
-    "target_pr",
-    "cls",
-    "aux_acc",
-]
-#: The terms logged without labels (``y=None``).
-_UNLABELED_TERMS = [t for t in STAGE1_TERMS if t not in ("cls", "aux_acc")]
 #: Checkpoint-selection rules (see ``selection``).
 SELECTIONS = ("score", "loss")
-#: Head sizes (see ``heads``).
-HEADS = ("auto", "full", "light")
-#: The light heads of the "TLP-" backbones: one layer each, feed-forward width d.
-_LIGHT_INTENT = {"n_layers": 1}
-_LIGHT_PREDICTOR = {"rope": {"n_layers": 1}, "transformer": {"n_layers": 1}}
 
 
 class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
@@ -105,19 +86,16 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         deviation at least 1 (VICReg's variance term) and the mean squared
         correlation between dimensions (a scale-free covariance term).
     selection : {"score", "loss"}, default="score"
-        What early stopping watches and the restored checkpoint minimises.
-        ``"score"`` is ``valid_selection``: the objective with the
-        scale-free ``latent_nmse`` (the error divided by the target's batch
-        variance) in place of the raw MSE, comparable across epochs and high
-        for collapsed targets. ``"loss"`` is the raw validation loss.
+        What early stopping watches: ``valid_selection``, the objective with
+        the scale-free ``latent_nmse`` (error / target batch variance) for the
+        raw MSE, comparable across epochs and high for collapsed targets; or
+        the raw ``valid_loss``.
     heads : {"auto", "full", "light"}, default="auto"
-        Size of the intent Transformer and the RoPE/Transformer predictor.
-        ``"full"``: two layers each (the EEG-VID stack); ``"light"``: one
-        layer each (the study's "light auxiliary classifier" of the "TLP-"
-        variants, which keeps Stage 1 within about twice a supervised epoch
-        for light backbones such as EEGNet); ``"auto"``: full for the EEG-VID
-        encoder, light for other backbones. ``intent_kwargs`` /
-        ``predictor_kwargs`` override either.
+        Size of the intent Transformer and the predictor: two layers each
+        (``"full"``, the EEG-VID stack) or one (``"light"``, the study's light
+        heads of the TLP variants); ``"auto"`` picks by backbone (see
+        :mod:`skeegvid.nn.heads`). ``intent_kwargs`` / ``predictor_kwargs``
+        override either.
     ema_decay : float, default=0.995
         Decay of the EMA target encoder, updated after every optimiser step.
     lr, weight_decay : float, default=3e-4, 1e-4
@@ -250,29 +228,20 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         self.predictor_kwargs = predictor_kwargs
 
     # -- fitted views ------------------------------------------------------------
-    @property
-    def encoder_(self):
-        """Online encoder: the backbone with its latent adaptation layer."""
+    def _part(self, name: str):
         check_is_fitted(self, "module_")
-        return self.module_.encoder
+        return getattr(self.module_, name)
 
-    @property
-    def target_encoder_(self):
-        """EMA copy of the encoder (the source of the Stage 1 targets)."""
-        check_is_fitted(self, "module_")
-        return self.module_.target_encoder
-
-    @property
-    def intent_(self):
-        """Intent branch ``G_psi``."""
-        check_is_fitted(self, "module_")
-        return self.module_.intent
-
-    @property
-    def predictor_(self):
-        """Latent predictor ``W_phi``."""
-        check_is_fitted(self, "module_")
-        return self.module_.predictor
+    encoder_ = property(
+        lambda self: self._part("encoder"),
+        doc="Online encoder: the backbone with its latent adaptation layer.",
+    )
+    target_encoder_ = property(
+        lambda self: self._part("target_encoder"),
+        doc="EMA copy of the encoder (the source of the Stage 1 targets).",
+    )
+    intent_ = property(lambda self: self._part("intent"), doc="Intent branch ``G_psi``.")
+    predictor_ = property(lambda self: self._part("predictor"), doc="Latent predictor ``W_phi``.")
 
     # -- building ----------------------------------------------------------------
     def build_module(self, n_outputs: int | None):
@@ -303,29 +272,19 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         encoder, _ = attach_latent_adapter(
             backbone, self.latent_dim, n_chans=self.n_chans_, n_times=self.window_size_
         )
-        intent_kwargs, predictor_kwargs = self._head_kwargs()
+        intent_kwargs, predictor_kwargs = head_kwargs(
+            self.heads,
+            backbone_class=self.backbone_class_,
+            latent_dim=self.latent_dim,
+            predictor=self.predictor,
+            intent_kwargs=self.intent_kwargs,
+            predictor_kwargs=self.predictor_kwargs,
+        )
         intent = IntentTransformer(self.latent_dim, n_outputs, self.n_history, **intent_kwargs)
         predictor = make_predictor(
             self.predictor, self.latent_dim, self.n_history, **predictor_kwargs
         )
         return TLPModule(encoder, intent, predictor, target_norm=self.target_norm)
-
-    def _head_kwargs(self) -> tuple[dict, dict]:
-        """Constructor arguments of the intent branch and the predictor (``heads``)."""
-        heads = self.heads
-        if heads == "auto":
-            provides_latent = getattr(self.backbone_class_, "provides_latent", False)
-            heads = "full" if provides_latent else "light"
-        intent, predictor = {}, {}
-        if heads == "light":
-            intent = dict(_LIGHT_INTENT, dim_feedforward=self.latent_dim)
-            predictor = dict(_LIGHT_PREDICTOR.get(str(self.predictor).lower(), {}))
-            if predictor:
-                predictor["dim_feedforward"] = self.latent_dim
-        return {**intent, **(self.intent_kwargs or {})}, {
-            **predictor,
-            **(self.predictor_kwargs or {}),
-        }
 
     # -- fit -----------------------------------------------------------------------
     def fit(self, X, y=None):
@@ -417,7 +376,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 train_events,
                 val_events,
                 include_last=False,
-                terms=STAGE1_TERMS if n_outputs else _UNLABELED_TERMS,
+                terms=STAGE1_TERMS if n_outputs else UNLABELED_TERMS,
                 ema_decay=self.ema_decay,
                 batch_counts=counts[train_events] - 1,
                 selection=score,
@@ -440,12 +399,13 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         for name in ("lambda_latent", "lambda_cos", "lambda_cls", "lambda_var", "lambda_cov"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
-        if self.target_norm not in ("layer", None):
-            raise ValueError(f"target_norm must be 'layer' or None, got {self.target_norm!r}.")
-        if self.selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}.")
-        if self.heads not in HEADS:
-            raise ValueError(f"heads must be one of {HEADS}, got {self.heads!r}.")
+        for name, allowed in [
+            ("target_norm", ("layer", None)),
+            ("selection", SELECTIONS),
+            ("heads", HEADS),
+        ]:
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}.")
 
     # -- transform ---------------------------------------------------------------
     def transform_windows(self, X) -> np.ndarray:

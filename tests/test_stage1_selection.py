@@ -165,10 +165,13 @@ def test_heads_are_light_for_braindecode_backbones_and_full_for_eegvid():
     assert len(light.predictor_.blocks) == 1
     full = TLPPretrainer("EEGNetv4", heads="full", max_epochs=1, **FAST).fit(X, y)
     assert len(full.intent_.transformer.layers) == 2
-    pre = TLPPretrainer("eegvid", max_epochs=1, **FAST)
-    pre.backbone_class_ = __import__("skeegvid").nn.encoder.EEGVIDEncoder
-    intent_kwargs, _ = pre._head_kwargs()
-    assert intent_kwargs == {}  # the EEG-VID stack keeps the full heads
+    from skeegvid.nn.encoder import EEGVIDEncoder
+    from skeegvid.nn.heads import head_kwargs
+
+    intent, predictor = head_kwargs(
+        "auto", backbone_class=EEGVIDEncoder, latent_dim=16, predictor="rope"
+    )
+    assert intent == predictor == {}  # the EEG-VID stack keeps the full heads
 
 
 def test_plain_eegvid_arm_is_supervised_only():

@@ -4,8 +4,9 @@ The data flow, one way::
 
     data        load_dataset, split_sessions    trials, labels, sessions
       -> protocols  pooled_cross_session, ...      folds; fit on training side; rows
-      -> runner     run_benchmark, make_estimator  the grid; resumable results.csv
-      -> report     make_report                    report.md and gains.png
+      -> grid       make_estimator                  one run's Pipeline (model, arm, budget)
+      -> runner     run_benchmark                   the grid; resumable results.csv
+      -> report     make_report                    report.md, claims, gains.png
 
 Modules, one job each:
 
@@ -15,11 +16,14 @@ Modules, one job each:
   within-subject and leave-one-subject-out, at window and trial level;
 - :mod:`~skeegvid.evaluation.baselines` — TS+LR and CSP+LDA, per trial or
   per window (:class:`WindowedClassifier`);
-- :mod:`~skeegvid.evaluation.runner` — the model grid (:data:`NETWORKS`,
-  :data:`ANCHORS`, :data:`BUDGETS`) and :func:`run_benchmark`;
+- :mod:`~skeegvid.evaluation.grid` — the model grid (:data:`NETWORKS`,
+  :data:`ANCHORS`, :data:`BUDGETS`, the arms) and :func:`make_estimator`;
+- :mod:`~skeegvid.evaluation.runner` — :func:`run_benchmark`;
 - :mod:`~skeegvid.evaluation.results` — the results file's columns, run key,
   reading and appending;
 - :mod:`~skeegvid.evaluation.report` — :func:`make_report`;
+- :mod:`~skeegvid.evaluation.claims` — the study's claims as paired tests
+  (bootstrap interval, Wilcoxon signed-rank, k of n);
 - :mod:`~skeegvid.evaluation.study` — the study's published numbers
   (package data ``study_results.json``).
 
@@ -62,10 +66,10 @@ _HOME = {
     "WindowedClassifier": "baselines",
     "make_ts_lr": "baselines",
     "make_csp_lda": "baselines",
-    "ANCHORS": "runner",
-    "BUDGETS": "runner",
-    "NETWORKS": "runner",
-    "make_estimator": "runner",
+    "ANCHORS": "grid",
+    "BUDGETS": "grid",
+    "NETWORKS": "grid",
+    "make_estimator": "grid",
     "run_benchmark": "runner",
     "make_report": "report",
     "study_gain": "study",

@@ -20,7 +20,24 @@ from .losses import (
     variance_loss,
 )
 
-__all__ = ["Stage1Criterion", "Stage2Criterion"]
+__all__ = ["STAGE1_TERMS", "UNLABELED_TERMS", "Stage1Criterion", "Stage2Criterion"]
+
+#: Stage 1 terms logged in the history (``train_<term>``, ``valid_<term>``).
+STAGE1_TERMS = [
+    "latent_mse",
+    "latent_cos",
+    "latent_var",
+    "latent_cov",
+    "latent_nmse",
+    "online_var",
+    "target_var",
+    "online_pr",
+    "target_pr",
+    "cls",
+    "aux_acc",
+]
+#: The terms logged without labels (``y=None``).
+UNLABELED_TERMS = [t for t in STAGE1_TERMS if t not in ("cls", "aux_acc")]
 
 
 class Stage1Criterion(nn.Module):
