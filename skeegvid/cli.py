@@ -338,6 +338,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(subparsers)
     _add_simulate(subparsers)
     add_benchmark_parser(subparsers)
+    from .online.cli import add_online_parser
+
+    add_online_parser(subparsers)
     return parser
 
 

@@ -39,6 +39,7 @@ DISTRIBUTION = {
 #: Truly optional imports: import name -> (extra, text the ImportError must contain).
 OPTIONAL = {
     "segment_anything": ("sam", "segment-anything"),
+    "mne_lsl": ("online", "mne-lsl"),
 }
 
 pytestmark = pytest.mark.skipif(

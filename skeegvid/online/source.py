@@ -1,0 +1,306 @@
+"""LSL input for :class:`~skeegvid.online.OnlineDecoder`, through mne-lsl.
+
+mne-lsl (``pip install "skeegvid[online]"``) is a maintained LSL client for
+MNE that ships liblsl in its wheel. A stream given by name is opened with
+:class:`mne_lsl.stream.StreamLSL` without a background thread: the decoder's
+loop pulls the inlet itself, so a decision is never waiting on another
+thread. A :class:`~mne_lsl.stream.StreamLSL` you connected yourself (with or
+without its acquisition thread) is read as it is and left open.
+
+New samples are found by their timestamps (the newest one already consumed
+is looked up in the stream's buffer), so a sample is neither read twice nor
+missed when the acquisition thread adds samples between two reads; when the
+decoder fell so far behind that the buffer overflowed, the missing samples
+show up as a gap in the timestamps and are reported as dropped.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from .results import OnlineWarning
+
+__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "poll_stream"]
+
+#: Processing flags of the inlets skeegvid opens: clock synchronisation only.
+PROCESSING_FLAGS = ("clocksync",)
+
+
+class ChannelMismatchError(ValueError):
+    """The stream's channels cannot be matched to the model's."""
+
+
+def import_mne_lsl():
+    """Import mne-lsl, or say how to install it."""
+    try:
+        import mne_lsl
+    except ImportError as err:  # pragma: no cover - depends on the install
+        raise ImportError(
+            'Online decoding needs mne-lsl: pip install "skeegvid[online]" (or pip install '
+            "mne-lsl)."
+        ) from err
+    return mne_lsl
+
+
+def _connect(stream, bufsize: float, timeout: float, what: str):
+    """Return ``(StreamLSL, owned)`` for a stream object or an LSL name."""
+    import_mne_lsl()
+    from mne_lsl.stream import StreamLSL
+
+    if isinstance(stream, str):
+        obj = StreamLSL(bufsize, name=stream)
+        try:
+            obj.connect(
+                acquisition_delay=None, processing_flags=list(PROCESSING_FLAGS), timeout=timeout
+            )
+        except RuntimeError as err:
+            raise RuntimeError(
+                f"Could not connect to the {what} LSL stream {stream!r} within {timeout:g} s "
+                f"({err}). Is it running? List the streams with mne_lsl.lsl.resolve_streams()."
+            ) from err
+        return obj, True
+    if not isinstance(stream, StreamLSL):
+        raise TypeError(f"stream must be a mne_lsl.stream.StreamLSL or a name, got {stream!r}.")
+    if not stream.connected:
+        stream.connect(
+            acquisition_delay=None, processing_flags=list(PROCESSING_FLAGS), timeout=timeout
+        )
+        return stream, True
+    return stream, False
+
+
+class _Reader:
+    """Reads the samples a StreamLSL received since the last read."""
+
+    def __init__(self, stream, picks=None):
+        self.stream = stream
+        self.manual = getattr(stream, "_acquisition_delay", 0) is None
+        self.picks = None if picks is None else list(int(p) for p in picks)
+        self.last_ts = None
+
+    def read(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if self.manual:
+            self.stream.acquire()
+        n_new = self.stream.n_new_samples
+        if not n_new:
+            return None
+        data, ts = self.stream.get_data(picks=self.picks, exclude=())
+        if self.last_ts is None:
+            first = max(0, ts.size - n_new)
+        else:
+            hit = np.flatnonzero(ts == self.last_ts)
+            first = int(hit[-1]) + 1 if hit.size else max(0, ts.size - n_new)
+        if first >= ts.size:
+            return None
+        data, ts = np.array(data[:, first:]), np.array(ts[first:])
+        self.last_ts = float(ts[-1])
+        return data, ts
+
+
+class LSLSource:
+    """An EEG stream (and optionally its marker stream) matched to a model.
+
+    Parameters
+    ----------
+    stream : StreamLSL or str
+    marker_stream : StreamLSL, str, None or "auto"
+    n_chans : int
+        Channels the model takes.
+    ch_names : list of str, optional
+        The model's channel names (known when it was fitted on Epochs).
+    sfreq : float, optional
+        The model's sampling rate; the stream must match it.
+    picks : list of str or int, optional
+    bufsize, timeout : float
+
+    Raises
+    ------
+    ChannelMismatchError
+        If the stream's channels cannot be matched to the model's.
+    ValueError
+        If the sampling rates differ.
+    """
+
+    def __init__(
+        self,
+        stream,
+        *,
+        marker_stream="auto",
+        n_chans: int,
+        ch_names=None,
+        sfreq=None,
+        picks=None,
+        bufsize: float = 10.0,
+        timeout: float = 5.0,
+    ):
+        self.stream, self._owned = _connect(stream, bufsize, timeout, "EEG")
+        self.markers = None
+        self._owned_markers = False
+        try:
+            self.sfreq = float(self.stream.info["sfreq"])
+            if self.sfreq <= 0:
+                raise ValueError(
+                    f"Stream {self.stream.name!r} has an irregular rate; an EEG "
+                    "stream needs a nominal sampling rate."
+                )
+            if sfreq is not None and not np.isclose(self.sfreq, sfreq):
+                raise ValueError(
+                    f"Stream {self.stream.name!r} runs at {self.sfreq:g} Hz but the model was "
+                    f"fitted at {sfreq:g} Hz; resample the stream or fit at its rate."
+                )
+            self.picks = _match_channels(
+                self.stream.ch_names, n_chans, ch_names, picks, self.stream.name
+            )
+            self.reader = _Reader(self.stream, self.picks)
+            self._connect_markers(marker_stream, timeout)
+        except Exception:
+            self.close()
+            raise
+        from mne_lsl.lsl import local_clock
+
+        self.clock = local_clock
+
+    def _connect_markers(self, marker_stream, timeout: float) -> None:
+        if marker_stream is None:
+            return
+        if marker_stream == "auto":
+            from mne_lsl.lsl import resolve_streams
+
+            name = f"{self.stream.name}-annotations"
+            if not resolve_streams(timeout=min(timeout, 1.0), name=name):
+                return
+            marker_stream = name
+        if isinstance(marker_stream, str):
+            from mne_lsl.stream import StreamLSL
+
+            obj = StreamLSL(1000, name=marker_stream)
+            obj.connect(
+                acquisition_delay=None, processing_flags=list(PROCESSING_FLAGS), timeout=timeout
+            )
+            self.markers, self._owned_markers = obj, True
+        else:
+            self.markers, self._owned_markers = _connect(marker_stream, 1000, timeout, "marker")
+        self._marker_reader = _Reader(self.markers)
+
+    @property
+    def connected(self) -> bool:
+        """Whether the EEG stream is still connected."""
+        try:
+            return bool(self.stream.connected)
+        except Exception:  # mne-lsl asserts on a half-torn-down stream
+            return False
+
+    def pull(self):
+        """``(data, timestamps)`` of the new EEG samples (None if none) and the new markers."""
+        markers = []
+        if self.markers is not None:
+            got = self._marker_reader.read()
+            if got is not None:
+                names = self.markers.ch_names
+                for row, ts in zip(got[0].T, got[1]):
+                    for j in np.flatnonzero(row):
+                        markers.append((names[j], float(ts)))
+        return self.reader.read(), markers
+
+    def close(self) -> None:
+        """Disconnect the streams this source connected."""
+        for stream, owned in (
+            (self.stream, self._owned),
+            (self.markers, getattr(self, "_owned_markers", False)),
+        ):
+            if stream is not None and owned:
+                try:
+                    stream.disconnect()
+                except Exception:  # already gone
+                    pass
+        self._owned = self._owned_markers = False
+
+
+def _match_channels(stream_names, n_chans: int, ch_names, picks, name) -> list[int]:
+    names = list(stream_names)
+    if picks is not None:
+        idx = [names.index(p) if isinstance(p, str) and p in names else p for p in picks]
+        bad = [p for p in idx if not isinstance(p, int | np.integer) or not 0 <= p < len(names)]
+        if bad:
+            raise ChannelMismatchError(
+                f"picks {bad} are not channels of stream {name!r} ({names})."
+            )
+        if len(idx) != n_chans:
+            raise ChannelMismatchError(
+                f"picks select {len(idx)} channels; the model takes {n_chans}."
+            )
+        return [int(i) for i in idx]
+    if ch_names is not None and all(c in names for c in ch_names):
+        return [names.index(c) for c in ch_names]
+    if len(names) == n_chans:
+        return list(range(n_chans))
+    known = f" ({', '.join(ch_names)})" if ch_names is not None else ""
+    raise ChannelMismatchError(
+        f"Stream {name!r} has {len(names)} channels ({', '.join(names)}) but the model was "
+        f"fitted on {n_chans}{known}. Pass picks=[...] (CLI: --picks) with the stream's "
+        "channels in the model's order."
+    )
+
+
+def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: float = 0.001):
+    """The decoder's loop over its LSL source (see :meth:`OnlineDecoder.decisions`)."""
+    source = decoder.source
+    began = last_data = time.monotonic()
+    stalled = False
+    n_received = 0
+    while True:
+        now = time.monotonic()
+        if duration is not None and now - began >= duration:
+            decoder.stop_reason = f"duration of {duration:g} s reached"
+            break
+        if max_samples is not None and n_received >= max_samples:
+            decoder.stop_reason = f"all {max_samples} samples received"
+            break
+        if not source.connected:
+            decoder.stop_reason = "the stream was disconnected"
+            warnings.warn(
+                f"Stream {source.stream!r}: disconnected; decoding stops.",
+                OnlineWarning,
+                stacklevel=3,
+            )
+            break
+        chunk, markers = source.pull()
+        for description, ts in markers:
+            decoder.add_marker(description, ts)
+        if chunk is None:
+            idle = now - last_data
+            if idle >= decoder.timeout:
+                decoder.stop_reason = f"no samples for {decoder.timeout:g} s: the stream stopped"
+                warnings.warn(
+                    f"Stream {source.stream.name!r} sent no samples for "
+                    f"{decoder.timeout:g} s; decoding stops after {n_received} samples.",
+                    OnlineWarning,
+                    stacklevel=3,
+                )
+                break
+            if idle >= decoder.stall_warning and not stalled:
+                stalled = True
+                warnings.warn(
+                    f"Stream {source.stream.name!r} sent no samples for {idle:.1f} s "
+                    f"(delayed?); waiting up to timeout={decoder.timeout:g} s.",
+                    OnlineWarning,
+                    stacklevel=3,
+                )
+            time.sleep(poll_interval)
+            continue
+        if stalled:
+            warnings.warn(
+                f"Stream {source.stream.name!r} resumed after {now - last_data:.1f} s; "
+                "the late windows are decided now (see their lag).",
+                OnlineWarning,
+                stacklevel=3,
+            )
+            stalled = False
+        last_data = now
+        data, ts = chunk
+        n_received += data.shape[1]
+        yield from decoder.push(data, ts)
+    yield from decoder.flush()
