@@ -111,6 +111,10 @@ def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _norm(value: str):
+    return None if value == "none" else value
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backbone", default="EEGNet")
@@ -122,6 +126,7 @@ def main(argv=None) -> int:
     parser.add_argument("--lr", type=float, default=1e-3, help="Stage 1 lr (the cpu budget's)")
     parser.add_argument("--lambda-var", type=float, default=None, help="override (new objective)")
     parser.add_argument("--lambda-cov", type=float, default=None, help="override (new objective)")
+    parser.add_argument("--target-norm", default=None, choices=["layer", "none"])
     parser.add_argument("--tag", default="", help="suffix of the output files")
     parser.add_argument("--out", default="benchmarks/results")
     args = parser.parse_args(argv)
@@ -140,6 +145,7 @@ def main(argv=None) -> int:
         **(STUDY if args.objective == "study" else {}),
         **({} if args.lambda_var is None else {"lambda_var": args.lambda_var}),
         **({} if args.lambda_cov is None else {"lambda_cov": args.lambda_cov}),
+        **({} if args.target_norm is None else {"target_norm": _norm(args.target_norm)}),
     )
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -164,6 +170,7 @@ def main(argv=None) -> int:
         f"--epochs {args.epochs} --seed {args.seed} --objective {args.objective} --lr {args.lr:g}"
         + ("" if args.lambda_var is None else f" --lambda-var {args.lambda_var:g}")
         + ("" if args.lambda_cov is None else f" --lambda-cov {args.lambda_cov:g}")
+        + ("" if args.target_norm is None else f" --target-norm {args.target_norm}")
         + (f" --tag {args.tag}" if args.tag else "")
     )
     summary = {

@@ -34,12 +34,12 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         L = lambda_latent * MSE + lambda_cos * (1 - cos)
             + lambda_var * V + lambda_cov * R + lambda_cls * CE
 
-    The targets are layer-normalised (``target_norm``) and ``V``/``R`` keep the
-    online latents spread (``lambda_var``, ``lambda_cov``): without them the
-    raw error drifts with the EMA target's growing scale, so early stopping
-    restores the first epoch, and the latents collapse toward a constant.
-    Setting ``target_norm=None, lambda_var=0, lambda_cov=0,
-    selection="loss"`` gives the study's objective and rule exactly.
+    The raw error drifts with the EMA target's growing scale (pooled 2b: its
+    variance grew 0.0006 -> 2.4 in 30 epochs), so the raw validation loss
+    picks an early epoch; early stopping watches a scale-free score
+    (``selection``). Normalised targets and anti-collapse terms exist
+    (``target_norm``, ``lambda_var``, ``lambda_cov``), off by default: on
+    pooled 2b they left EEGNet's linear probe at chance.
 
     Parameters
     ----------
@@ -77,14 +77,14 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         setting that accepts ``y=None``; ``lambda_latent=lambda_cos=0`` is
         CE-only Stage 1 (the control that tells whether latent prediction
         adds anything to the label guidance).
-    target_norm : {"layer"} or None, default="layer"
-        Normalise each EMA target over its features (as I-JEPA does), so the
-        target's scale cannot drift; None uses raw targets (the study).
-    lambda_var, lambda_cov : float, default=1.0, 1.0
-        Weights of the anti-collapse terms on the online latents of the
-        current windows: a hinge keeping each dimension's batch standard
-        deviation at least 1 (VICReg's variance term) and the mean squared
-        correlation between dimensions (a scale-free covariance term).
+    target_norm : {"layer"} or None, default=None
+        ``"layer"`` normalises each EMA target over its features (as I-JEPA
+        does), so the target's scale cannot drift; None uses raw targets
+        (the study).
+    lambda_var, lambda_cov : float, default=0.0, 0.0
+        Anti-collapse terms on the current windows' online latents: VICReg's
+        variance hinge (batch std >= 1 per dimension) and the mean squared
+        correlation between dimensions.
     selection : {"score", "loss"}, default="score"
         What early stopping watches: ``valid_selection``, the objective with
         the scale-free ``latent_nmse`` (error / target batch variance) for the
@@ -177,9 +177,9 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         lambda_latent: float = 1.0,
         lambda_cos: float = 0.1,
         lambda_cls: float = 0.1,
-        target_norm: str | None = "layer",
-        lambda_var: float = 1.0,
-        lambda_cov: float = 1.0,
+        target_norm: str | None = None,
+        lambda_var: float = 0.0,
+        lambda_cov: float = 0.0,
         selection: str = "score",
         heads: str = "auto",
         ema_decay: float = 0.995,

@@ -83,6 +83,12 @@ def test_layer_normalised_targets_remove_the_drift_from_the_raw_loss():
     assert target_var.max() <= 1.0 + 1e-4
 
 
+def test_defaults_are_the_study_objective_with_the_scale_free_rule():
+    pre = TLPPretrainer()
+    assert (pre.target_norm, pre.lambda_var, pre.lambda_cov) == (None, 0.0, 0.0)
+    assert pre.selection == "score" and pre.heads == "auto"
+
+
 def test_restored_epoch_is_the_best_selection_score():
     X, y = planted_trials(n_trials=48, seed=4, strength=1.5)
     pre = TLPPretrainer("EEGNetv4", max_epochs=6, patience=2, random_state=0, **FAST).fit(X, y)
@@ -128,11 +134,12 @@ def test_normalize_targets_fixes_their_scale():
 
 
 def test_anti_collapse_terms_keep_latents_spread():
-    # A constant-input encoder collapses under the study's objective; the variance and
-    # decorrelation terms keep the online latents spread on the same data.
+    # The study's objective lets the latents collapse on this data; the variance and
+    # decorrelation terms (opt-in) keep the online latents spread on the same data.
     X, y = planted_trials(n_trials=48, seed=5, strength=1.5)
     prs = {}
-    for name, params in {"study": STUDY, "default": {}}.items():
+    spread = dict(target_norm="layer", lambda_var=1.0, lambda_cov=1.0)
+    for name, params in {"study": STUDY, "default": spread}.items():
         pre = TLPPretrainer(
             "EEGNetv4", max_epochs=8, patience=None, lr=3e-3, random_state=0, **FAST, **params
         ).fit(X, y)
