@@ -83,7 +83,7 @@ class LinearProbe(Callback):
         net.history.record("valid_probe_acc", float(probe.score(z_valid, y_valid)))
 
 
-def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
+def _plot(rows: list[dict], best_raw: int, best_selection: int, path: Path, title: str) -> None:
     from matplotlib.figure import Figure
 
     epochs = [r["epoch"] for r in rows]
@@ -91,13 +91,12 @@ def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     axes = fig.subplots(1, 3)
     axes[0].plot(epochs, [r["valid_loss"] for r in rows], color="C0", label="raw valid loss")
     axes[0].plot(epochs, [r["valid_selection"] for r in rows], color="C2", label="selection score")
-    axes[0].axvline(best_raw, color="k", ls=":", label=f"raw-loss best (epoch {best_raw})")
-    axes[0].set(xlabel="epoch", title="validation error")
-    twin = axes[0].twinx()
-    twin.plot(epochs, [r["epoch_nmse"] for r in rows], color="C1", label="latent MSE / target var")
-    twin.set_ylabel("latent MSE / target variance", color="C1")
-    axes[0].legend(fontsize=7, loc="upper left")
-    twin.legend(fontsize=7, loc="upper right")
+    axes[0].axvline(best_raw, color="C0", ls=":", label=f"raw-loss best (epoch {best_raw})")
+    axes[0].axvline(
+        best_selection, color="C2", ls="--", label=f"score best (epoch {best_selection})"
+    )
+    axes[0].set(xlabel="epoch", title="validation error (log scale)", yscale="log")
+    axes[0].legend(fontsize=7)
     axes[1].plot(epochs, [r["valid_online_pr"] for r in rows], label="online")
     axes[1].plot(epochs, [r["valid_target_pr"] for r in rows], label="EMA target")
     axes[1].set(xlabel="epoch", title="participation ratio (1 = collapsed)")
@@ -105,10 +104,26 @@ def _plot(rows: list[dict], best_raw: int, path: Path, title: str) -> None:
     axes[2].plot(epochs, [r["valid_aux_acc"] for r in rows], label="aux accuracy")
     axes[2].plot(epochs, [r["valid_probe_acc"] for r in rows], label="linear probe")
     axes[2].axhline(0.5, color="grey", ls="--", label="chance")
+    for epoch, color in [(best_raw, "C0"), (best_selection, "C2")]:
+        axes[2].axvline(epoch, color=color, ls=":" if color == "C0" else "--")
     axes[2].set(xlabel="epoch", title="validation accuracy")
     axes[2].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=110)
+
+
+def replot(json_path: Path) -> Path:
+    """Redraw a curves figure from its JSON (no training)."""
+    summary = json.loads(Path(json_path).read_text())
+    path = Path(json_path).with_suffix(".png")
+    _plot(
+        summary["epochs"],
+        summary["best_epoch_raw_loss"],
+        summary["best_epoch_selection"],
+        path,
+        f"{summary['backbone']}: {summary['command']}",
+    )
+    return path
 
 
 def _norm(value: str):
@@ -129,7 +144,11 @@ def main(argv=None) -> int:
     parser.add_argument("--target-norm", default=None, choices=["layer", "none"])
     parser.add_argument("--tag", default="", help="suffix of the output files")
     parser.add_argument("--out", default="benchmarks/results")
+    parser.add_argument("--replot", default=None, help="redraw the figure of this JSON and stop")
     args = parser.parse_args(argv)
+    if args.replot:
+        print(replot(Path(args.replot)))
+        return 0
     torch.set_num_threads(args.threads)
     X, y, meta = load_bciciv2b(subjects=args.subjects, sessions=["01T", "02T", "03T"])
     prep = make_preprocessing(250.0)
@@ -217,7 +236,7 @@ def main(argv=None) -> int:
         for r in rows
     ]
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    _plot(rows, best_raw, stem.with_suffix(".png"), f"{args.backbone}: {command}")
+    _plot(rows, best_raw, best_selection, stem.with_suffix(".png"), f"{args.backbone}: {command}")
     print("\n".join(lines[:7]))
     return 0
 
