@@ -16,6 +16,8 @@ takes ``(batch, n_chans, n_times)`` and returns class logits through
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 from braindecode.models.base import EEGModuleMixin
@@ -45,6 +47,17 @@ def _spectral_bin_matrix(
 ) -> torch.Tensor:
     """Averaging matrix of shape ``(n_freqs, n_bins)`` from rfft power to bins.
 
+    Built once per ``(n_times, n_bins, sfreq)`` (cached): it was rebuilt on every
+    forward pass, a fifth of a millisecond of each online decision.
+    """
+    mat = _bin_matrix(int(n_times), int(n_bins), None if sfreq is None else float(sfreq))
+    return mat.to(device=device, dtype=dtype)
+
+
+@functools.lru_cache(maxsize=64)
+def _bin_matrix(n_times: int, n_bins: int, sfreq: float | None) -> torch.Tensor:
+    """The matrix of :func:`_spectral_bin_matrix` as a CPU float64 tensor (never modified).
+
     With ``sfreq`` the bins split :data:`SPECTRAL_BAND` (capped at Nyquist) into
     equal-width bands; without it they split the non-DC rfft frequencies into
     ``n_bins`` equal contiguous groups. A band that holds no rfft frequency
@@ -69,7 +82,7 @@ def _spectral_bin_matrix(
             inside = np.zeros(n_freqs, dtype=bool)
             inside[np.argmin(np.abs(freqs - 0.5 * (edges[b] + edges[b + 1])))] = True
         mat[inside, b] = 1.0 / inside.sum()
-    return torch.as_tensor(mat, device=device, dtype=dtype)
+    return torch.from_numpy(mat)
 
 
 def statistical_descriptors(

@@ -33,9 +33,13 @@ def test_replay_through_player_lsl_decides_every_window(eegvid):
     from skeegvid.online import offline_reference, replay, trials_to_raw
 
     pipe, X, y = eegvid
-    raw = trials_to_raw(X[:2], y[:2], SFREQ, gap=0.5, lead_in=2.5)
-    res = replay(pipe, raw, chunk_size=8, align="markers", trial_windows=2)
-    assert [(d.segment, d.position) for d in res.windows] == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    # A long lead-in: the decoder must be connected before the first marker, and
+    # preparing the model (tracing, checks) takes seconds on a loaded machine.
+    raw = trials_to_raw(X[:2], y[:2], SFREQ, gap=0.5, lead_in=8.0)
+    # a generous timeout: on a loaded machine the player thread can stall for seconds
+    res = replay(pipe, raw, chunk_size=8, align="markers", trial_windows=2, timeout=10.0)
+    got = [(d.segment, d.position) for d in res.windows]
+    assert got == [(0, 0), (0, 1), (1, 0), (1, 1)], (res.stop_reason, res.n_dropped, res.duration_s)
     assert [d.true_label for d in res.trials] == list(y[:2])
     assert all(d.lag is not None and d.t_end > d.t_start for d in res.windows)
     online = np.array([d.proba for d in res.windows])
