@@ -160,9 +160,13 @@ class EpochProgress(Callback):
             end = f"done, {n_epochs} epochs"
         self._write(f"{self.name}  {end} in {elapsed}{self._best(net)}")
 
-    @staticmethod
-    def _best(net) -> str:
-        """``"; best valid loss at epoch N"``, or ``""`` without validation."""
+    def _best(self, net) -> str:
+        """``"; best <monitor> at epoch N (restored)"``, or ``""`` without validation."""
+        stopper = self._early_stopping(net)
+        if stopper is not None and getattr(stopper, "best_epoch_", None) is not None:
+            restored = " (restored)" if stopper.load_best else ""
+            monitor = stopper.monitor.replace("_", " ")
+            return f"; best {monitor} at epoch {stopper.best_epoch_}{restored}"
         try:
             rows = net.history[:, ("epoch", "valid_loss_best")]
         except (KeyError, IndexError):

@@ -87,7 +87,7 @@ def test_early_stopping_is_announced_and_the_last_epoch_printed():
     # skorch's EarlyStopping interrupts the epoch it stops at; it is printed anyway.
     assert [int(m["epoch"]) for m in epochs] == list(range(1, n_epochs + 1))
     assert f"stopped early after epoch {n_epochs}/20" in lines[-1]
-    assert "best valid loss at epoch" in lines[-1]
+    assert "best train loss at epoch" in lines[-1]  # what early stopping watched
 
 
 def test_silent_when_asked_and_stdout_by_default(capsys):
