@@ -196,3 +196,41 @@ def test_plain_eegvid_arm_is_supervised_only():
     # With Stage 1 the keep term and the EMA come back.
     tlp = EEGVIDClassifier("eegvid", max_epochs=1, random_state=0, **FAST).fit(X, y)
     assert "train_keep" in tlp.history_[-1] and tlp.module_.keep is True
+
+
+# -- real data (run on purpose: pytest -m realdata) ----------------------------------------
+def _bciciv2b_available() -> bool:
+    from skeegvid.config import data_dir
+
+    try:
+        data_dir(subfolder="bciciv2b")
+    except FileNotFoundError:
+        return False
+    return True
+
+
+@pytest.mark.realdata
+def test_real_2b_selection_skips_the_early_raw_loss_epoch_and_latents_stay_spread():
+    # Pooled 2b, subjects 1-4, EEGNet: the raw loss is lowest within the first epochs while the
+    # EMA target's variance grows; the scale-free score restores a later epoch, where the aux
+    # head beats chance and the latents have not collapsed (measured on all nine subjects:
+    # raw-loss epoch 3, score epoch 28, PR 3.7-4.5 from epoch 4 on).
+    if not _bciciv2b_available():
+        pytest.skip("BCI IV-2b export (SKEEGVID_DATA or ../shared/data) absent")
+    from skeegvid import make_preprocessing
+    from skeegvid.datasets import load_bciciv2b
+
+    X, y, _ = load_bciciv2b(subjects=[1, 2, 3, 4], sessions=["01T", "02T", "03T"])
+    X = make_preprocessing(250.0).fit_transform(X)
+    pre = TLPPretrainer(
+        "EEGNetv4", sfreq=250, lr=1e-3, max_epochs=12, patience=None, random_state=0, verbose=0
+    ).fit(X, y)
+    raw = int(np.argmin(pre.history_[:, "valid_loss"])) + 1
+    score = _best(pre, "valid_selection")
+    target_var = np.asarray(pre.history_[:, "valid_target_var"])
+    assert target_var[-1] > 10 * target_var[0]  # the drift that fools the raw loss
+    assert score > raw
+    pr = np.asarray(pre.history_[:, "valid_online_pr"])
+    assert pr[3:].min() > 2.0  # no collapse after the first epochs
+    aux = np.asarray(pre.history_[:, "valid_aux_acc"])
+    assert aux[score - 1] > 0.55

@@ -104,14 +104,12 @@ def make_estimator(
         return make(sfreq, window_size=window if model.endswith("-win") else None)
     if model not in NETWORKS:
         raise ValueError(f"Unknown model {model!r}; choose from {list(NETWORKS) + list(ANCHORS)}.")
-    if budget not in BUDGETS:
-        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}.")
+    check_choice("budget", budget, BUDGETS)
+    check_choice("objective", objective, OBJECTIVES)
     from ..classifier import EEGVIDClassifier
     from ..preprocessing import make_preprocessing
     from ..pretrain import TLPPretrainer
 
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}.")
     caps = {
         "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
         "patience": int(patience or BUDGETS[budget]["patience"]),
@@ -183,3 +181,9 @@ def _parse_list(text, cast=str) -> list | None:
     if text is None or isinstance(text, list | tuple):
         return None if text is None else [cast(v) for v in text]
     return [cast(v.strip()) for v in str(text).split(",") if v.strip()]
+
+
+def check_choice(name: str, value, allowed) -> None:
+    """Raise a ValueError naming ``name`` if ``value`` is not one of ``allowed``."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}.")

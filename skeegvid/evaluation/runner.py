@@ -60,6 +60,7 @@ from .grid import (
     NETWORKS,
     _parse_ints,
     _parse_list,
+    check_choice,
     make_estimator,
 )
 from .protocols import leave_one_subject_out, pooled_cross_session, within_subject
@@ -200,12 +201,9 @@ def run_benchmark(
     DataFrame
         Every row of ``results.csv`` (old and new).
     """
-    if protocol not in PROTOCOLS:
-        raise ValueError(f"protocol must be one of {list(PROTOCOLS)}, got {protocol!r}.")
-    if pretrain not in ARMS:
-        raise ValueError(f"pretrain must be one of {list(ARMS)}, got {pretrain!r}.")
-    if budget not in BUDGETS:
-        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}.")
+    check_choice("protocol", protocol, PROTOCOLS)
+    check_choice("pretrain", pretrain, ARMS)
+    check_choice("budget", budget, BUDGETS)
     models = _parse_list(models) or list(DEFAULT_MODELS)
     unknown = [m for m in models if m not in NETWORKS and m not in ANCHORS]
     if unknown:
