@@ -297,7 +297,12 @@ def test_interrupted_fit_resumes_to_the_same_result(data, tmp_path, kind, error)
     ckpt = TrainingCheckpoint(tmp_path)
     resumed = _resumable(kind, [ckpt]).fit(X, y)
     assert ckpt.resumed_from_ == 2
-    assert reference.history_[-1, "valid_loss_best"]  # the result depends on epochs 3-4
+    # the restored epoch is the last, so the result depends on epochs 3-4 (Stage 1's early
+    # stopping watches its selection score, Stage 2's the validation loss)
+    monitored = reference.history_[
+        :, "valid_selection" if kind == "TLPPretrainer" else "valid_loss"
+    ]
+    assert reference.selected_epoch_ > 2 and monitored[-1] <= min(monitored)
     assert resumed.history_[:, "train_loss"] == pytest.approx(
         reference.history_[:, "train_loss"], rel=0, abs=0
     )
