@@ -38,6 +38,8 @@ ARMS = {
     "matched": ("matched",),
     "all": ("no", "yes", "matched"),
 }
+
+
 # -- estimators ------------------------------------------------------------------------
 def make_estimator(
     model: str,
