@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .results import KEY, NA
+from .results import KEY, NA, select_rows
 from .study import study_gain
 
 __all__ = ["claim_rows", "claims_section", "paired_stats", "training_section"]
@@ -75,13 +75,6 @@ def paired_stats(deltas, *, n_boot: int = 10_000, seed: int = 0) -> dict:
     return out
 
 
-def _arm(frame: pd.DataFrame, **match) -> pd.DataFrame:
-    mask = pd.Series(True, index=frame.index)
-    for column, value in match.items():
-        mask &= frame[column].astype(str) == str(value)
-    return frame[mask]
-
-
 def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
     """``a - b`` per (seed, subject) at window and trial level (per-subject rows only)."""
     cols = [*PAIR_ON, "window_accuracy", "trial_accuracy"]
@@ -94,7 +87,7 @@ def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
 
 
 def _tlp(frame, model, lam="0.1", pred="rope", objective="full"):
-    return _arm(
+    return select_rows(
         frame, model=model, pretrain="yes", lambda_cls=lam, predictor=pred, objective=objective
     )
 
@@ -139,14 +132,14 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
                 "Stage 1 helps (vs plain)",
                 model,
                 tlp,
-                _arm(block, model=model, pretrain="no"),
+                select_rows(block, model=model, pretrain="no"),
                 study,
             )
             add(
                 "Stage 1 helps (vs compute-matched plain)",
                 model,
                 tlp,
-                _arm(block, model=model, pretrain="matched"),
+                select_rows(block, model=model, pretrain="matched"),
                 STUDY_TEXT["matched"],
             )
             add(
@@ -159,7 +152,7 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
             add(
                 "λ_cls = 0.1 beats 0", model, tlp, _tlp(block, model, lam="0"), STUDY_TEXT["lambda"]
             )
-            plain = _arm(block, model=model, pretrain="no")
+            plain = select_rows(block, model=model, pretrain="no")
             for pred in ("lstm", "gru", "transformer"):
                 other = _tlp(block, model, pred=pred)
                 add(

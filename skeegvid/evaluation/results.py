@@ -82,6 +82,14 @@ def _read_results(path: Path) -> pd.DataFrame:
     return frame
 
 
+def select_rows(frame: pd.DataFrame, **match) -> pd.DataFrame:
+    """The rows of ``frame`` whose columns equal ``match`` (compared as strings)."""
+    mask = pd.Series(True, index=frame.index)
+    for column, value in match.items():
+        mask &= frame[column].astype(str) == str(value)
+    return frame[mask]
+
+
 def _done_keys(frame: pd.DataFrame) -> set[tuple[str, ...]]:
     """The :data:`KEY` of every run in ``frame``, as tuples of strings."""
     if frame.empty:

@@ -73,6 +73,7 @@ from .results import (
     _fmt_lambda,
     _log_invocation,
     _read_results,
+    select_rows,
 )
 
 __all__ = [
@@ -122,10 +123,7 @@ def _matched_epochs(csv: Path, key: dict) -> int | None:
     frame = _read_results(csv)
     if frame.empty:
         return None
-    mask = pd.Series(True, index=frame.index)
-    for column, value in key.items():
-        mask &= frame[column].astype(str) == str(value)
-    rows = frame[mask]
+    rows = select_rows(frame, **key)
     if rows.empty or rows["stage1_epochs"].isna().all():
         return None
     first = rows.iloc[0]

@@ -92,8 +92,11 @@ class Stage1Criterion(nn.Module):
         result = {"latent_mse": parts["latent_mse"], "latent_cos": parts["latent_cos"]}
         online = out.get("s_current")
         if online is not None:
-            var = variance_loss(online)
-            cov = decorrelation_loss(online)
+            # Unweighted, they are only logged: no graph to build or to backpropagate.
+            with torch.set_grad_enabled(torch.is_grad_enabled() and bool(self.lambda_var)):
+                var = variance_loss(online)
+            with torch.set_grad_enabled(torch.is_grad_enabled() and bool(self.lambda_cov)):
+                cov = decorrelation_loss(online)
             result["latent_var"], result["latent_cov"] = var.detach(), cov.detach()
             if self.lambda_var:
                 total = total + self.lambda_var * var
