@@ -29,3 +29,17 @@ import pytest  # noqa: E402
 @pytest.fixture
 def rng():
     return np.random.default_rng(0)
+
+
+@pytest.fixture(autouse=True)
+def _torch_threads_unchanged():
+    """Fail a test that leaves torch's thread count changed.
+
+    Float sums depend on the thread count, so a leaked change makes later
+    tests compare fits run under different settings (it broke CI once).
+    """
+    import torch
+
+    before = torch.get_num_threads()
+    yield
+    assert torch.get_num_threads() == before, "the test changed torch's thread count"

@@ -18,10 +18,13 @@ FAST = dict(window_size=64, latent_dim=16, batch_size=32, verbose=0, max_epochs=
 MODULES = {"EEGNetv4": None, "eegvid": dict(emb_dim=16, n_layers=1, n_heads=2, pool=8)}
 
 # A small seeded fit in a fresh interpreter; prints the hash of predict_proba.
+# Float sums depend on the thread count, so the child runs at the parent's.
 SCRIPT = """
-import hashlib, warnings
+import hashlib, sys, warnings
 warnings.simplefilter("ignore")
 import numpy as np
+import torch
+torch.set_num_threads(int(sys.argv[1]))
 from _data import planted_trials
 from skeegvid import EEGVIDClassifier
 X, y = planted_trials(n_trials=12, n_windows=3, seed=0)
@@ -68,11 +71,15 @@ def test_fit_leaves_global_rngs_alone():
 
 def test_same_seed_same_predictions_across_processes():
     tests_dir = Path(__file__).parent
+    threads = torch.get_num_threads()
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(tests_dir), env.get("PYTHONPATH", "")])
     procs = [
         subprocess.Popen(
-            [sys.executable, "-c", SCRIPT], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+            [sys.executable, "-c", SCRIPT, str(threads)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
         )
         for _ in range(2)
     ]

@@ -6,8 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-import torch
 from _data import planted_trials
+
+from skeegvid._runtime import TorchThreads
 
 SFREQ = 64.0
 WINDOW = 64
@@ -30,9 +31,10 @@ def _fit(module: str, pretrain: bool = False):
         **kwargs,
     )
     pipe = make_pipeline(make_preprocessing(SFREQ, h_freq=25.0), clf)
-    with warnings.catch_warnings():
+    # TorchThreads restores the count: a global change here made later tests
+    # compare fits run at different thread counts.
+    with warnings.catch_warnings(), TorchThreads(1):
         warnings.simplefilter("ignore")
-        torch.set_num_threads(1)
         pipe.fit(X, y)
     return pipe, X, y
 
