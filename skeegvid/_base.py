@@ -114,9 +114,28 @@ class ContextEstimatorMixin:
 
     # -- splits and datasets ---------------------------------------------------
     def _split_events(self, n_events: int, stratify=None):
-        if stratify is not None and np.all(stratify < 0):
-            stratify = None
-        return event_train_val_split(n_events, self.val_ratio, self.random_state, stratify=stratify)
+        """Training and validation events, stratified by the encoded labels.
+
+        With partial labels (``-1`` = unlabelled) only the labelled events are
+        split, exactly as they would be without the unlabelled ones, and every
+        unlabelled event goes to training: validation, and so model selection,
+        never depends on them.
+        """
+        if stratify is None or np.all(stratify < 0):
+            return event_train_val_split(n_events, self.val_ratio, self.random_state)
+        labeled = np.flatnonzero(stratify >= 0)
+        train, val = event_train_val_split(
+            len(labeled), self.val_ratio, self.random_state, stratify=stratify[labeled]
+        )
+        unlabeled = np.flatnonzero(stratify < 0)
+        return np.sort(np.concatenate([labeled[train], unlabeled])), labeled[val]
+
+    @staticmethod
+    def _scaling_events(train_events: np.ndarray, y_enc: np.ndarray) -> np.ndarray:
+        """The training events the input scaling is measured on: the labelled ones when
+        some are (unlabelled trials, e.g. a test session's EEG, never set it), else all."""
+        labeled = train_events[y_enc[train_events] >= 0]
+        return labeled if len(labeled) else train_events
 
     def _events_per_batch(self, n_samples_per_event: np.ndarray) -> int:
         # batch_size counts contexts; a batch holds whole events (one encoder

@@ -7,14 +7,14 @@ import copy
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
-from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded, warn_user
 from .decisions import DECISIONS, WindowDecisionMixin
+from .labels import encode_partial_labels
 from .pretrain import TLPPretrainer
 from .scaling import check_scaling
-from .validation import check_labels, to_windows
+from .validation import to_windows
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
 
@@ -221,7 +221,10 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         ----------
         X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
         y : array-like of shape (n_trials,)
-            Labels of any type; at least two classes.
+            Labels of any type; at least two classes. ``-1`` (``None`` in an
+            object array, see :mod:`skeegvid.labels`) marks an unlabelled
+            trial: Stage 1 learns from it (latent terms only), Stage 2, the
+            validation split and the input scaling never see it.
 
         Returns
         -------
@@ -234,16 +237,20 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             raise ValueError(f"decision must be one of {DECISIONS}, got {self.decision!r}.")
         check_scaling(self.scaling)
         X, info = self._validate_fit_input(X)
-        y = check_labels(y, len(X), min_classes=2)
-        label_encoder = LabelEncoder().fit(y)
-        self.classes_ = label_encoder.classes_
-        y_enc = label_encoder.transform(y)
+        self.classes_, y_enc = encode_partial_labels(y, len(X), min_classes=2)
         self._check_grid()
         raw_bank, counts = to_windows(X, self.window_size_)
+        # The same split as Stage 1's (same seed, same labelled events): unlabelled
+        # events are training events of Stage 1 only.
         train_events, val_events = self._split_events(len(counts), stratify=y_enc)
-        bank = self._fit_input_scaling(raw_bank, counts, train_events)
-
+        bank = self._fit_input_scaling(raw_bank, counts, self._scaling_events(train_events, y_enc))
+        n_unlabeled = int(np.sum(y_enc < 0))
         pretrainer = self._make_pretrainer()
+        if n_unlabeled and (pretrainer is None or _is_fitted(pretrainer)):
+            warn_user(
+                f"{n_unlabeled} unlabelled trial(s) are unused: only Stage 1 learns from "
+                "unlabelled trials, and this fit runs no Stage 1."
+            )
         self.stages_ = []
         if pretrainer is not None and not _is_fitted(pretrainer):
             if counts.max() < 2:
@@ -268,7 +275,8 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             if init_module is not None:
                 # Calibration warm start: begin from a fitted decoder's weights.
                 module.load_state_dict(init_module.state_dict())
-            self._fit_stage2(module, bank, counts, y_enc, train_events, val_events)
+            labeled_train = train_events[y_enc[train_events] >= 0]  # Stage 2 needs labels
+            self._fit_stage2(module, bank, counts, y_enc, labeled_train, val_events)
         self.stages_.append("stage2")
         return self
 

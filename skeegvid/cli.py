@@ -238,6 +238,18 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         help=f"Stage 1 objectives, from {','.join(OBJECTIVES)} (ce = CE-only; default full)",
     )
     p.add_argument(
+        "--stage1-data",
+        default=None,
+        help="what Stage 1 fits on: train (default), train+test (adds the test trials' EEG "
+        "without labels: transductive, its own configuration), or both: train,train+test",
+    )
+    p.add_argument(
+        "--label-fraction",
+        default=None,
+        help="fractions of labelled training trials, e.g. 0.1,0.25,0.5,1 (default 1); the "
+        "rest join Stage 1 unlabelled, and plain networks train on the labelled part",
+    )
+    p.add_argument(
         "--threads",
         type=int,
         default=None,
@@ -311,6 +323,8 @@ def run_benchmark_cli(args: argparse.Namespace) -> int:
                 lambda_cls=args.lambda_cls,
                 predictor=args.predictor,
                 objective=args.objective,
+                stage1_data=getattr(args, "stage1_data", None),
+                label_fraction=getattr(args, "label_fraction", None),
                 max_epochs=args.max_epochs,
                 patience=args.patience,
                 data_path=args.data,

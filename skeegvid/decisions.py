@@ -171,15 +171,35 @@ class WindowDecisionMixin:
         return np.searchsorted(self.classes_, y)
 
     def score(self, X, y, sample_weight=None) -> float:
-        """Trial accuracy.
+        """Trial accuracy over the labelled trials.
+
+        Trials marked unlabelled (``-1``, see :mod:`skeegvid.labels`) are left
+        out, so cross-validation over partially labelled ``y`` (e.g.
+        ``GridSearchCV``) scores only the trials whose label is known.
+
+        Parameters
+        ----------
+        X : trials
+        y : array-like of shape (n_trials,)
+        sample_weight : array-like of shape (n_trials,), optional
 
         Returns
         -------
         float
         """
+        from .labels import unlabeled_mask
+
         pred = self._trial_scores(X).argmax(1)
-        true = self._encode_true(y, len(pred))
-        return float(np.average(pred == true, weights=sample_weight))
+        y = np.asarray(y)
+        if len(y) != len(pred):
+            raise ValueError(f"X has {len(pred)} trials but y has {len(y)} labels.")
+        keep = ~unlabeled_mask(y)
+        if not keep.any():
+            raise ValueError("Every trial of y is unlabelled (-1); there is nothing to score.")
+        labeled = y[keep] if y.dtype != object else np.asarray(y[keep].tolist())
+        true = self._encode_true(labeled, int(keep.sum()))
+        weights = None if sample_weight is None else np.asarray(sample_weight)[keep]
+        return float(np.average(pred[keep] == true, weights=weights))
 
     def score_windows(self, X, y) -> float:
         """Window accuracy (each window carries its trial's label).

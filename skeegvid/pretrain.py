@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.preprocessing import LabelEncoder
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
+from .labels import UNLABELED, encode_partial_labels
 from .nn.heads import HEADS, head_kwargs
 from .nn.objectives import STAGE1_TERMS, UNLABELED_TERMS
 from .scaling import check_scaling
-from .validation import check_labels, to_windows
+from .validation import to_windows
 
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 
@@ -148,7 +148,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     n_epochs_ : int
         Epochs run.
     classes_ : ndarray
-        Labels seen in ``fit`` (empty when ``y`` is None).
+        Labels seen in ``fit``, never the unlabelled marker (empty without labels).
     n_chans_, window_size_, sfreq_ : int, int, float or None
     input_center_, input_scale_ : ndarray of shape (n_chans,)
         The fitted input scaling (zeros and ones with ``scaling=None``).
@@ -295,8 +295,10 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
             Trials; each is one event. Lists hold variable-length trials.
         y : array-like of shape (n_trials,), optional
-            Labels of any type (encoded internally). Required unless
-            ``lambda_cls == 0``.
+            Labels of any type (encoded internally). ``-1`` (``None`` in an
+            object array, see :mod:`skeegvid.labels`) marks an unlabelled
+            trial: it feeds the latent terms only, never the validation split
+            or the input scaling. Some labels are needed unless ``lambda_cls == 0``.
 
         Returns
         -------
@@ -330,20 +332,16 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
 
         n_trials = len(counts)
         if y is None:
-            if self.lambda_cls:
-                raise ValueError(
-                    f"y is None but lambda_cls={self.lambda_cls}: the weak label guidance needs "
-                    "labels. Pass y, or set lambda_cls=0 for pure latent prediction."
-                )
-            self.classes_ = np.array([])
-            y_enc = np.full(n_trials, -1)
-            n_outputs = None
+            self.classes_, y_enc = np.array([]), np.full(n_trials, UNLABELED)
         else:
-            y = check_labels(y, n_trials, min_classes=1)
-            encoder = LabelEncoder().fit(y)
-            self.classes_ = encoder.classes_
-            y_enc = encoder.transform(y)
-            n_outputs = len(self.classes_)
+            self.classes_, y_enc = encode_partial_labels(y, n_trials)
+        if self.lambda_cls and not len(self.classes_):
+            raise ValueError(
+                f"lambda_cls={self.lambda_cls} but no trial is labelled (y is None or every "
+                f"label is the unlabelled marker {UNLABELED}): the weak label guidance needs "
+                "labels. Label some trials, or set lambda_cls=0 for pure latent prediction."
+            )
+        n_outputs = len(self.classes_) or None
         if counts.max() < 2:
             raise ValueError(
                 f"Stage 1 needs trials of at least 2 windows (a history and its next window); "
@@ -351,7 +349,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 "Use longer trials or a smaller window_size."
             )
         train_events, val_events = self._split_events(n_trials, stratify=y_enc)
-        bank = self._fit_input_scaling(bank, counts, train_events)
+        bank = self._fit_input_scaling(bank, counts, self._scaling_events(train_events, y_enc))
         # Events of one window give no Stage 1 sample: leave them out.
         train_events = train_events[counts[train_events] >= 2]
         val_events = val_events[counts[val_events] >= 2]

@@ -337,6 +337,8 @@ def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
         raise ValueError(f"X has {n_trials} trials but y has {len(y)} labels.")
     if y.dtype.kind == "f" and not np.all(np.isfinite(y)):
         raise ValueError("y contains NaN or infinite labels.")
+    if min_classes < 1:  # partial labels: counted after the markers are removed
+        return y
     n_classes = len(np.unique(y))
     if n_classes < min_classes:
         raise ValueError(f"y has {n_classes} class(es); a classifier needs at least {min_classes}.")

@@ -28,11 +28,11 @@ import sys
 import time
 from collections.abc import Callable
 
-import numpy as np
 import pandas as pd
-from sklearn.base import clone
 
-from .data import _subset, load_dataset, split_sessions
+from .data import load_dataset, split_sessions
+from .fitting import _default_model_name, _default_pretrain_label, _fit_and_score
+from .semisupervised import STAGE1_DATA, check_label_fraction
 
 __all__ = [
     "DEFAULT_SEEDS",
@@ -48,9 +48,12 @@ RESULT_COLUMNS = [
     "protocol",
     "model",
     "pretrain",
+    "stage1_data",
+    "label_fraction",
     "seed",
     "subject",
     "n_train_trials",
+    "n_labeled_trials",
     "n_test_trials",
     "n_train_windows",
     "n_test_windows",
@@ -68,163 +71,6 @@ RESULT_COLUMNS = [
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 
 
-# -- estimators -----------------------------------------------------------------------
-def _make_estimator(estimator, seed):
-    """A fresh estimator for one fit: the factory's output, or a seeded clone."""
-    if callable(estimator) and not hasattr(estimator, "fit"):
-        est = estimator(seed)
-        if not hasattr(est, "fit"):
-            raise TypeError(
-                f"The estimator factory returned {type(est).__name__}, not an estimator."
-            )
-        return est
-    est = clone(estimator)
-    seeds = {k: seed for k in est.get_params(deep=True) if k.endswith("random_state")}
-    if seeds:
-        est.set_params(**seeds)
-    return est
-
-
-def _final_step(est):
-    steps = getattr(est, "steps", None)
-    return _final_step(steps[-1][1]) if steps else est
-
-
-def _transform_to_final(est, X):
-    """Apply every step but the last (recursively through nested Pipelines)."""
-    steps = getattr(est, "steps", None)
-    if not steps:
-        return X, est
-    for _, step in steps[:-1]:
-        if step is not None and step != "passthrough":
-            X = step.transform(X)
-    return _transform_to_final(steps[-1][1], X)
-
-
-def _default_model_name(estimator) -> str:
-    est = estimator(0) if callable(estimator) and not hasattr(estimator, "fit") else estimator
-    final = _final_step(est)
-    module = getattr(final, "module", None)
-    if isinstance(module, str):
-        return module
-    return type(final).__name__
-
-
-def _default_pretrain_label(estimator) -> str:
-    est = estimator(0) if callable(estimator) and not hasattr(estimator, "fit") else estimator
-    final = _final_step(est)
-    if "pretrain" not in final.get_params(deep=False):
-        return "n/a"
-    return "no" if final.get_params(deep=False)["pretrain"] in (False, None) else "yes"
-
-
-def _predict(est, X) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Trial predictions, and window predictions with their trial index when available.
-
-    A final step with ``predict_with_windows``
-    (:class:`~skeegvid.decisions.WindowDecisionMixin`) gives all three from one
-    model run; otherwise ``predict`` then ``predict_windows`` and
-    ``window_trial_index`` where the step has them.
-
-    Returns
-    -------
-    trial_pred : ndarray of shape (n_trials,)
-    window_pred, window_trial : ndarray of shape (n_windows_total,) or None
-    """
-    Xt, final = _transform_to_final(est, X)
-    if hasattr(final, "predict_with_windows"):
-        trial_pred, win_pred, win_index = final.predict_with_windows(Xt)
-        return np.asarray(trial_pred), np.asarray(win_pred), np.asarray(win_index)
-    trial_pred = np.asarray(final.predict(Xt))
-    if hasattr(final, "predict_windows") and hasattr(final, "window_trial_index"):
-        return trial_pred, np.asarray(final.predict_windows(Xt)), final.window_trial_index(Xt)
-    return trial_pred, None, None
-
-
-def _training_record(est) -> dict:
-    """Epochs run and the epoch restored, per stage, of a fitted skeegvid estimator.
-
-    ``hit_max_epochs`` is True when a stage ran to its epoch cap (so it may
-    not have converged); NaN for estimators that are not trained by epochs.
-    """
-    final = _final_step(est)
-    record = dict.fromkeys(
-        ["stage1_epochs", "stage1_best_epoch", "stage2_epochs", "stage2_best_epoch"], np.nan
-    )
-    record["hit_max_epochs"] = np.nan
-    if not hasattr(final, "n_epochs_"):
-        return record
-    record["stage2_epochs"], record["stage2_best_epoch"] = final.n_epochs_, final.selected_epoch_
-    hit = final.n_epochs_ >= final.max_epochs
-    pre = getattr(final, "pretrainer_", None)
-    if pre is not None and hasattr(pre, "n_epochs_"):
-        record["stage1_epochs"], record["stage1_best_epoch"] = pre.n_epochs_, pre.selected_epoch_
-        hit = hit or pre.n_epochs_ >= pre.max_epochs
-    record["hit_max_epochs"] = bool(hit)
-    return record
-
-
-def _n_windows(est, X) -> int | float:
-    size = getattr(_final_step(est), "window_size_", None)
-    if not size:
-        return np.nan
-    lengths = [np.shape(x)[-1] for x in X]
-    return int(sum(n // int(size) for n in lengths))
-
-
-def _fit_and_score(
-    estimator,
-    X,
-    y,
-    meta,
-    train,
-    test,
-    *,
-    seed,
-    per_subject: bool,
-    fold_subject,
-) -> list[dict]:
-    """Fit on ``train`` only, predict ``test``; rows for the fold (and its subjects)."""
-    est = _make_estimator(estimator, seed)
-    X_train, y_train = _subset(X, train), y[train]
-    X_test, y_test = _subset(X, test), y[test]
-    start = time.perf_counter()
-    est.fit(X_train, y_train)
-    fit_time = time.perf_counter() - start
-    trial_pred, win_pred, win_index = _predict(est, X_test)
-    trial_ok = trial_pred == y_test
-    win_ok = win_pred == y_test[win_index] if win_pred is not None else None
-    n_train_windows = _n_windows(est, X_train)
-    training = _training_record(est)
-    subjects_test = meta["subject"].to_numpy()[test]
-
-    def row(subject, trial_mask):
-        n_test = int(trial_mask.sum())
-        if win_ok is not None:
-            wmask = trial_mask[win_index]
-            n_test_windows, win_acc = int(wmask.sum()), float(win_ok[wmask].mean())
-        else:
-            n_test_windows, win_acc = _n_windows(est, _subset(X_test, trial_mask)), np.nan
-        return {
-            "seed": seed,
-            "subject": subject,
-            "n_train_trials": int(train.sum()),
-            "n_test_trials": n_test,
-            "n_train_windows": n_train_windows,
-            "n_test_windows": n_test_windows,
-            "window_accuracy": win_acc,
-            "trial_accuracy": float(trial_ok[trial_mask].mean()),
-            "fit_time": fit_time,
-            **training,
-        }
-
-    rows = [row(fold_subject, np.ones(len(y_test), dtype=bool))]
-    if per_subject:
-        for subject in sorted(pd.unique(subjects_test)):
-            rows.append(row(subject, subjects_test == subject))
-    return rows
-
-
 def _run(
     protocol: str,
     folds: Callable,
@@ -238,8 +84,14 @@ def _run(
     n_jobs,
     verbose,
     per_subject,
+    stage1_data="train",
+    label_fraction=1.0,
 ) -> pd.DataFrame:
     from joblib import Parallel, delayed
+
+    if stage1_data not in STAGE1_DATA:
+        raise ValueError(f"stage1_data must be one of {STAGE1_DATA}, got {stage1_data!r}.")
+    label_fraction = check_label_fraction(label_fraction)
 
     X, y, meta, name = load_dataset(dataset, subjects)
     model_name = model_name or _default_model_name(estimator)
@@ -258,6 +110,8 @@ def _run(
             seed=seed,
             per_subject=per_subject,
             fold_subject=fold,
+            stage1_data=stage1_data,
+            label_fraction=label_fraction,
         )
         if verbose:
             print(
@@ -300,6 +154,17 @@ _DOC_PARAMS = """
         Fits run in parallel with joblib (any joblib backend, e.g. dask).
     verbose : bool, default=True
         One line per fit on stderr.
+    stage1_data : {"train", "train+test"}, default="train"
+        ``"train+test"``: the test trials' EEG joins the fit without labels
+        (transductive Stage 1; only Stage 1 learns from it). Normalisation,
+        the validation split and checkpoint selection still come from the
+        labelled training trials, and the test labels are first read after
+        ``predict``. Its rows are their own configuration (column
+        ``stage1_data``), never the study's.
+    label_fraction : float, default=1.0
+        Fraction of the training trials that keep their label, drawn per
+        subject and class from the seed; the rest join the fit unlabelled
+        (see :mod:`skeegvid.evaluation.semisupervised`).
 
     Returns
     -------
@@ -320,6 +185,8 @@ def pooled_cross_session(
     n_jobs: int = 1,
     verbose: bool = True,
     train_sessions=None,
+    stage1_data: str = "train",
+    label_fraction: float = 1.0,
 ) -> pd.DataFrame:
     def folds(meta):
         train = split_sessions(meta, dataset, train_sessions)
@@ -337,6 +204,8 @@ def pooled_cross_session(
         n_jobs=n_jobs,
         verbose=verbose,
         per_subject=True,
+        stage1_data=stage1_data,
+        label_fraction=label_fraction,
     )
 
 
@@ -363,6 +232,8 @@ def within_subject(
     n_jobs: int = 1,
     verbose: bool = True,
     train_sessions=None,
+    stage1_data: str = "train",
+    label_fraction: float = 1.0,
 ) -> pd.DataFrame:
     def folds(meta):
         train_all = split_sessions(meta, dataset, train_sessions)
@@ -383,6 +254,8 @@ def within_subject(
         n_jobs=n_jobs,
         verbose=verbose,
         per_subject=False,
+        stage1_data=stage1_data,
+        label_fraction=label_fraction,
     )
 
 
@@ -407,6 +280,8 @@ def leave_one_subject_out(
     n_jobs: int = 1,
     verbose: bool = True,
     held_out=None,
+    stage1_data: str = "train",
+    label_fraction: float = 1.0,
 ) -> pd.DataFrame:
     def folds(meta):
         subj = meta["subject"].to_numpy()
@@ -433,6 +308,8 @@ def leave_one_subject_out(
         n_jobs=n_jobs,
         verbose=verbose,
         per_subject=False,
+        stage1_data=stage1_data,
+        label_fraction=label_fraction,
     )
 
 

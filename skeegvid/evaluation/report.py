@@ -19,6 +19,7 @@ import pandas as pd
 from .claims import claims_section, training_section
 from .results import NA, _read_results
 from .study import study_gain, study_reference
+from .unlabeled_report import _is_study, plot_label_scarcity, unlabeled_section
 
 __all__ = ["make_report"]
 
@@ -166,6 +167,9 @@ def make_report(results_csv, out_dir=None) -> Path:
     frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = "full"
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)
+    # Transductive and label-scarce runs are configurations of their own: the
+    # study's tables and claims below never include them.
+    everything, frame = frame, frame[_is_study(frame)]
 
     lines = [
         "# skeegvid benchmark report",
@@ -323,6 +327,10 @@ def make_report(results_csv, out_dir=None) -> Path:
 
     if not frame.empty:
         lines += claims_section(frame) + training_section(frame)
+    lines += unlabeled_section(everything)
+    scarcity = plot_label_scarcity(everything, out_dir / "label_scarcity.png")
+    if scarcity is not None:
+        lines += [f"![Label-scarcity curve]({scarcity.name})", ""]
     fig_path = out_dir / "gains.png"
     _plot_gains(seed_pairs, fig_path)
     lines += [

@@ -21,7 +21,7 @@ import pandas as pd
 
 from .protocols import RESULT_COLUMNS
 
-__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES"]
+__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES", "fmt_fraction"]
 
 #: The columns that identify one run (a finished run is skipped on resume).
 KEY = [
@@ -33,6 +33,8 @@ KEY = [
     "lambda_cls",
     "predictor",
     "objective",
+    "stage1_data",
+    "label_fraction",
     "fold",
     "budget",
 ]
@@ -73,13 +75,26 @@ def _read_results(path: Path) -> pd.DataFrame:
             "predictor": str,
             "pretrain": str,
             "objective": str,
+            "stage1_data": str,
         },
         keep_default_na=False,
         na_values=[""],
     )
     if "objective" not in frame:  # files written before the Stage 1 objective ablation
         frame["objective"] = [FULL if p == "yes" else NA for p in frame["pretrain"]]
+    # files written before the unlabelled-EEG options: the study's setting
+    for column, default in [("stage1_data", "train"), ("label_fraction", 1.0)]:
+        frame[column] = frame[column].fillna(default) if column in frame else default
+    if "n_labeled_trials" not in frame:
+        frame["n_labeled_trials"] = frame["n_train_trials"]
+    frame["n_labeled_trials"] = frame["n_labeled_trials"].fillna(frame["n_train_trials"])
+    frame["label_fraction"] = [fmt_fraction(v) for v in frame["label_fraction"]]
     return frame
+
+
+def fmt_fraction(value) -> str:
+    """``label_fraction`` as written in the key (``"0.25"``, ``"1"``)."""
+    return f"{float(value):g}"
 
 
 def select_rows(frame: pd.DataFrame, **match) -> pd.DataFrame:
@@ -102,7 +117,12 @@ def _append(path: Path, rows: pd.DataFrame) -> None:
     columns = [*RESULT_COLUMNS, *EXTRA_COLUMNS]
     rows = rows.reindex(columns=columns)
     new = not path.is_file() or path.stat().st_size == 0
-    rows.to_csv(path, mode="a", header=new, index=False)
+    if not new and pd.read_csv(path, nrows=0).columns.tolist() != columns:
+        # a file of an older layout: rewrite it whole in the current columns
+        rows = pd.concat([_read_results(path).reindex(columns=columns), rows])
+        rows.to_csv(path, index=False)
+    else:
+        rows.to_csv(path, mode="a", header=new, index=False)
     everything = _read_results(path)
     everything.to_json(path.with_suffix(".json"), orient="records", indent=1)
 

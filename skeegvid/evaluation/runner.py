@@ -7,9 +7,17 @@ soon as it ends (``results.json`` mirrors it). A run whose key is already in
 the file is skipped, so an interrupted benchmark resumes where it stopped.
 
 Run key: ``(dataset, protocol, model, pretrain, seed, lambda_cls, predictor,
-objective, fold, budget)``; ``fold`` is ``"all"`` for the pooled protocol and
-the subject (the held-out one for LOSO) otherwise, so within-subject and LOSO
-resume per subject.
+objective, stage1_data, label_fraction, fold, budget)``; ``fold`` is ``"all"``
+for the pooled protocol and the subject (the held-out one for LOSO)
+otherwise, so within-subject and LOSO resume per subject.
+
+Unlabelled EEG (:mod:`~skeegvid.evaluation.semisupervised`): ``stage1_data``
+``"train+test"`` adds Stage 1 runs whose fit also sees the test trials' EEG
+without labels (the plain arms have no Stage 1, so they run once, on the
+training trials); ``label_fraction`` below 1 hides the labels of the other
+training trials, for every arm (a plain network then trains on the labelled
+part only). Rows keep both in their own columns: the study's setting is
+``stage1_data="train"``, ``label_fraction=1``.
 
 Arms (``pretrain``): ``"no"`` is the plain backbone (supervised only);
 ``"yes"`` runs Stage 1 then Stage 2; ``"matched"`` is the compute-matched
@@ -73,8 +81,10 @@ from .results import (
     _fmt_lambda,
     _log_invocation,
     _read_results,
+    fmt_fraction,
     select_rows,
 )
+from .semisupervised import STAGE1_DATA, check_label_fraction
 
 __all__ = [
     "ANCHORS",
@@ -96,26 +106,41 @@ PROTOCOLS = {
 
 
 # -- runner --------------------------------------------------------------------------
-def _plan(models, pretrain, seeds, lambdas, predictors, objectives, folds):
-    """Runs in order: per seed, model and fold, the plain run, its Stage 1 variants, then
-    the compute-matched plain run (which needs the first Stage 1 variant's epochs).
+def _plan(models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds):
+    """Runs in order: per seed, model, fold and label fraction, the plain run, its Stage 1
+    variants, then the compute-matched plain run (which needs the first Stage 1 variant's
+    epochs).
 
-    Yields ``(model, arm, seed, lambda_cls, predictor, objective, fold)``.
+    Yields ``(model, arm, seed, lambda_cls, predictor, objective, stage1_data,
+    label_fraction, fold)``.
     """
     for seed in seeds:
         for model in models:
             for fold in folds:
-                if model in ANCHORS:
-                    yield model, "n/a", seed, NA, NA, NA, fold
-                    continue
-                for arm in ARMS[pretrain]:
-                    if arm in ("no", "matched"):
-                        yield model, arm, seed, NA, NA, NA, fold
+                for frac in fractions:
+                    if model in ANCHORS:
+                        yield model, "n/a", seed, NA, NA, NA, "train", frac, fold
                         continue
-                    for lam in lambdas:
-                        for pred in predictors:
-                            for objective in objectives:
-                                yield model, "yes", seed, _fmt_lambda(lam), pred, objective, fold
+                    for arm in ARMS[pretrain]:
+                        if arm in ("no", "matched"):
+                            yield model, arm, seed, NA, NA, NA, "train", frac, fold
+                            continue
+                        for lam in lambdas:
+                            for pred in predictors:
+                                for objective in objectives:
+                                    for data in stage1_data:
+                                        lam_ = _fmt_lambda(lam)
+                                        yield (
+                                            model,
+                                            "yes",
+                                            seed,
+                                            lam_,
+                                            pred,
+                                            objective,
+                                            data,
+                                            frac,
+                                            fold,
+                                        )
 
 
 def _matched_epochs(csv: Path, key: dict) -> int | None:
@@ -144,6 +169,8 @@ def run_benchmark(
     lambda_cls=None,
     predictor=None,
     objective=None,
+    stage1_data=None,
+    label_fraction=None,
     max_epochs: int | None = None,
     patience: int | None = None,
     data_path=None,
@@ -184,6 +211,12 @@ def run_benchmark(
         Stage 1 predictors (default ``["rope"]``); several = ablation.
     objective : list of str, optional
         Stage 1 objectives (default ``["full"]``; ``"ce"`` is CE-only).
+    stage1_data : list of {"train", "train+test"}, optional
+        What the Stage 1 runs fit on (default ``["train"]``); ``"train+test"``
+        adds the test trials' EEG without labels (see the module docstring).
+    label_fraction : list of float, optional
+        Fractions of labelled training trials (default ``[1]``); each is its
+        own configuration for every arm.
     max_epochs, patience : int, optional
         Override the budget's caps (recorded in the results).
     estimator_params : dict, optional
@@ -214,6 +247,12 @@ def run_benchmark(
     bad = [o for o in objectives if o not in OBJECTIVES]
     if bad:
         raise ValueError(f"Unknown objectives {bad}; choose from {list(OBJECTIVES)}.")
+    stage1_data = _parse_list(stage1_data) or ["train"]
+    bad = [d for d in stage1_data if d not in STAGE1_DATA]
+    if bad:
+        raise ValueError(f"Unknown stage1_data {bad}; choose from {list(STAGE1_DATA)}.")
+    fractions = _parse_list(label_fraction, float) or [1.0]
+    fractions = [fmt_fraction(check_label_fraction(f)) for f in fractions]
     caps = {
         "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
         "patience": int(patience or BUDGETS[budget]["patience"]),
@@ -248,15 +287,21 @@ def run_benchmark(
             "lambda_cls": lambdas,
             "predictor": predictors,
             "objective": objectives,
+            "stage1_data": stage1_data,
+            "label_fraction": fractions,
         },
     )
 
     done = _done_keys(_read_results(csv))
-    plan = list(_plan(models, pretrain, seeds, lambdas, predictors, objectives, folds))
+    plan = list(
+        _plan(
+            models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds
+        )
+    )
     todo = [
         run
         for run in plan
-        if (name, protocol, run[0], run[1], str(run[2]), *run[3:6], str(run[6]), budget) not in done
+        if (name, protocol, run[0], run[1], str(run[2]), *run[3:8], str(run[8]), budget) not in done
     ]
     log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if verbose else (lambda msg: None)
     log(
@@ -266,10 +311,12 @@ def run_benchmark(
     )
 
     func = PROTOCOLS[protocol]
-    for i, (model, mode, seed, lam, pred, objective, fold) in enumerate(todo, 1):
+    for i, (model, mode, seed, lam, pred, objective, data, frac, fold) in enumerate(todo, 1):
         label = (
             f"[{i}/{len(todo)}] {protocol} {model} pretrain={mode}"
             + (f" lambda_cls={lam} predictor={pred} objective={objective}" if mode == "yes" else "")
+            + (f" stage1_data={data}" if data != "train" else "")
+            + (f" label_fraction={frac}" if frac != "1" else "")
             + f" seed={seed}"
             + ("" if fold == "all" else f" subject={fold}")
         )
@@ -284,6 +331,8 @@ def run_benchmark(
                 "lambda_cls": _fmt_lambda(lambdas[0]),
                 "predictor": predictors[0],
                 "objective": FULL if FULL in objectives else objectives[0],
+                "stage1_data": "train",
+                "label_fraction": frac,
                 "fold": fold,
                 "budget": budget,
             }
@@ -314,7 +363,14 @@ def run_benchmark(
                 **(estimator_params or {}),
             )
 
-        kwargs = {"seeds": [seed], "model_name": model, "pretrain_label": mode, "verbose": False}
+        kwargs = {
+            "seeds": [seed],
+            "model_name": model,
+            "pretrain_label": mode,
+            "verbose": False,
+            "stage1_data": data,
+            "label_fraction": float(frac),
+        }
         if protocol == "loso":
             kwargs["subjects"], kwargs["held_out"] = None, [fold]
         elif protocol == "within":
@@ -330,6 +386,7 @@ def run_benchmark(
             log(f"    FAILED ({type(err).__name__}: {err}); logged to {out / 'errors.log'}")
             continue
         rows = rows.assign(
+            label_fraction=frac,
             lambda_cls=lam,
             predictor=pred,
             objective=objective,

@@ -48,8 +48,9 @@ class Stage1Criterion(nn.Module):
     (:func:`~skeegvid.nn.losses.decorrelation_loss`) keep the online latents
     of the current windows spread over the batch and over their dimensions,
     so that they cannot collapse to a constant that predicts itself; ``CE``
-    is the weak label guidance on the auxiliary logits (skipped for a batch
-    holding unlabelled rows, ``y < 0``).
+    is the weak label guidance on the auxiliary logits, averaged over the
+    labelled contexts only (unlabelled ones, ``y = -1``, feed the latent
+    terms alone; a batch without a labelled context has no ``cls`` term).
 
     Besides the terms, the result holds the detached latent diagnostics of
     :func:`~skeegvid.nn.diagnostics.latent_diagnostics` (scale-free error,
@@ -105,7 +106,11 @@ class Stage1Criterion(nn.Module):
             # detached, scale-free diagnostics (logged, never optimised)
             result.update(latent_diagnostics(out["s_hat"], out["s_target"], online))
         aux = out.get("aux_logits")
-        if aux is not None and y is not None and bool((y >= 0).all()):
+        labeled = (y >= 0) if (aux is not None and y is not None) else None
+        if labeled is not None and bool(labeled.any()):
+            # Unlabelled contexts (y = -1) feed only the latent terms; the
+            # guidance is the mean over the batch's labelled ones.
+            aux, y = aux[labeled], y[labeled]
             ce = F.cross_entropy(aux, y)
             result["cls"] = ce.detach()
             result["aux_acc"] = (aux.argmax(1) == y).float().mean()

@@ -53,8 +53,11 @@ class ChannelStandardizer(_TrialTransformer):
         ----------
         X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
             Finite training trials.
-        y : None
-            Ignored.
+        y : array-like of shape (n_trials,), optional
+            Only read for unlabelled markers (``-1``, see :mod:`skeegvid.labels`):
+            when some trials are labelled, the statistics come from those
+            alone, so unlabelled EEG given to Stage 1 (a test session's, say)
+            never sets the normalisation.
 
         Returns
         -------
@@ -62,6 +65,7 @@ class ChannelStandardizer(_TrialTransformer):
         """
         if not isinstance(self.eps, Real) or not np.isfinite(self.eps) or self.eps < 0:
             raise ValueError(f"eps must be a non-negative number, got {self.eps!r}.")
+        X = _labeled_trials(X, y)
         trials = self._validate(X, fitted=False)
         values = trials.data if trials.ragged else [trials.data]
         # Two passes (mean, then squared deviations) for numerical accuracy.
@@ -91,3 +95,18 @@ class ChannelStandardizer(_TrialTransformer):
         trials = self._validate(X, fitted=True)
         mean, scale = self.mean_[:, None], self.scale_[:, None]
         return trials.wrap(trials.map(lambda x: (x - mean) / scale))
+
+
+def _labeled_trials(X, y):
+    """The labelled trials of ``X`` when ``y`` marks some as unlabelled, else ``X``."""
+    if y is None:
+        return X
+    from ..labels import unlabeled_mask
+
+    unlabeled = unlabeled_mask(np.ravel(np.asarray(y)))
+    if not unlabeled.any() or unlabeled.all() or len(unlabeled) != len(X):
+        return X  # length mismatches are left to the estimators' own checks
+    keep = ~unlabeled
+    if isinstance(X, list | tuple):
+        return [x for x, k in zip(X, keep, strict=True) if k]
+    return X[np.flatnonzero(keep)]

@@ -1,0 +1,216 @@
+"""The report's section on unlabelled EEG: transductive Stage 1 and the label-scarcity curve.
+
+Rows whose ``stage1_data`` is ``"train+test"`` or whose ``label_fraction`` is
+below 1 are configurations of their own (:mod:`skeegvid.evaluation.semisupervised`);
+the study-faithful tables never include them. Here they are compared, paired
+on (seed, subject) like the study's claims (:func:`~skeegvid.evaluation.claims.paired_stats`):
+
+- at each label fraction, TLP with the test EEG in Stage 1 against TLP on the
+  training trials only, and against the plain network;
+- at each label fraction, TLP against the plain network trained on the
+  labelled part only (the label-scarcity curve, ``label_scarcity.png``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .claims import _fmt, _pairs, _verdict, paired_stats
+from .results import select_rows
+
+__all__ = ["plot_label_scarcity", "unlabeled_section"]
+
+
+def _is_study(frame: pd.DataFrame) -> pd.Series:
+    """Rows in the study's setting: Stage 1 on the training trials, every label kept."""
+    return (frame["stage1_data"].astype(str) == "train") & (
+        frame["label_fraction"].astype(str) == "1"
+    )
+
+
+def _arm(block, model, frac, pretrain, data="train"):
+    rows = select_rows(block, model=model, pretrain=pretrain, label_fraction=frac)
+    if pretrain == "yes":
+        rows = select_rows(rows, stage1_data=data, lambda_cls="0.1", predictor="rope")
+        rows = select_rows(rows, objective="full")
+    return rows
+
+
+def _fractions(block) -> list[str]:
+    return sorted(dict.fromkeys(block["label_fraction"].astype(str)), key=float)
+
+
+def comparison_rows(frame: pd.DataFrame) -> list[dict]:
+    """Paired comparisons of the unlabelled-EEG configurations.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Rows of a results file (normalised by the report).
+
+    Returns
+    -------
+    list of dict
+        ``comparison``, ``model``, ``fraction`` and ``window`` / ``trial``
+        statistics from :func:`~skeegvid.evaluation.claims.paired_stats`.
+    """
+    out = []
+    for (_dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
+        for model in dict.fromkeys(block["model"]):
+            for frac in _fractions(block):
+                trans = _arm(block, model, frac, "yes", "train+test")
+                tlp = _arm(block, model, frac, "yes")
+                plain = _arm(block, model, frac, "no")
+                pairs = [
+                    ("TLP + test EEG vs TLP (train only)", trans, tlp),
+                    ("TLP + test EEG vs plain", trans, plain),
+                ]
+                if frac != "1":
+                    pairs.append(("TLP vs plain on the labelled part", tlp, plain))
+                for name, a, b in pairs:
+                    p = _pairs(a, b)
+                    if len(p):
+                        out.append(
+                            {
+                                "protocol": protocol,
+                                "comparison": name,
+                                "model": model,
+                                "fraction": frac,
+                                "window": paired_stats(p["window"]),
+                                "trial": paired_stats(p["trial"]),
+                            }
+                        )
+    return out
+
+
+def unlabeled_section(frame: pd.DataFrame) -> list[str]:
+    """Markdown lines on the unlabelled-EEG configurations (empty if there are none).
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Every row of the results file.
+
+    Returns
+    -------
+    list of str
+    """
+    if _is_study(frame).all():
+        return []
+    lines = [
+        "## Unlabelled EEG in Stage 1 (its own configurations)",
+        "",
+        "Not the study's setting: *TLP + test EEG* also fits Stage 1 on the test trials' EEG "
+        "without labels (normalisation, validation split and checkpoint selection from the "
+        "labelled training trials only; test labels read only after predicting); a label "
+        "fraction below 100 % keeps that share of the training labels (per subject and class, "
+        "drawn from the seed) and gives the rest to Stage 1 unlabelled, while the plain "
+        "network trains on the labelled part only.",
+        "",
+        "| protocol | labelled | backbone | arm | n seeds | window % | trial % |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    overall = frame[frame["subject"] == "all"] if (frame["subject"] == "all").any() else None
+    table = overall if overall is not None else frame
+    for (protocol, frac, model, arm, data), g in table.groupby(
+        ["protocol", "label_fraction", "model", "pretrain", "stage1_data"], sort=True
+    ):
+        per_seed = g.groupby("seed")[["window_accuracy", "trial_accuracy"]].mean() * 100
+        name = f"{arm}{' + test EEG' if data != 'train' else ''}"
+        lines.append(
+            f"| {protocol} | {float(frac) * 100:g} % | {model} | {name} | {len(per_seed)} "
+            f"| {_mean_sd(per_seed['window_accuracy'])} | {_mean_sd(per_seed['trial_accuracy'])} |"
+        )
+    rows = comparison_rows(frame)
+    lines += [
+        "",
+        "Paired on (seed, subject), points, 95 % bootstrap interval, Wilcoxon p, k/n; "
+        "held = the window interval lies above 0.",
+        "",
+        "| protocol | comparison | labelled | backbone | verdict (window) "
+        "| window Δ [95 % CI], p, k/n | trial Δ [95 % CI], p, k/n |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['protocol']} | {r['comparison']} | {float(r['fraction']) * 100:g} % "
+            f"| {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
+            f"| {_fmt(r['trial'])} |"
+        )
+    if not rows:
+        lines.append("| – | no paired runs yet | | | | | |")
+    return [*lines, ""]
+
+
+def _mean_sd(values) -> str:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return "–"
+    sd = f" ± {values.std(ddof=1):.2f}" if len(values) > 1 else ""
+    return f"{values.mean():.2f}{sd}"
+
+
+def plot_label_scarcity(frame: pd.DataFrame, path) -> Path | None:
+    """Window accuracy against the fraction of labelled training trials, per backbone.
+
+    One line per arm (plain on the labelled part, TLP, TLP + test EEG when
+    run); points are seed means of the overall rows, bars their sd. Nothing
+    is drawn (None returned) with fewer than two fractions.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Every row of the results file.
+    path : path-like
+        The PNG to write.
+
+    Returns
+    -------
+    Path or None
+    """
+    rows = frame[frame["subject"] == "all"]
+    if rows.empty or rows["label_fraction"].nunique() < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    models = list(dict.fromkeys(rows["model"]))
+    fig, axes = plt.subplots(1, len(models), figsize=(4.2 * len(models), 3.4), squeeze=False)
+    for ax, model in zip(axes[0], models, strict=True):
+        for arm, data, label in [
+            ("no", "train", "plain (labelled part)"),
+            ("yes", "train", "TLP"),
+            ("yes", "train+test", "TLP + test EEG"),
+        ]:
+            sub = select_rows(rows, model=model, pretrain=arm, stage1_data=data)
+            if sub.empty:
+                continue
+            sub = sub.assign(frac=sub["label_fraction"].astype(float))
+            seeds = sub.groupby(["frac", "seed"])["window_accuracy"].mean() * 100
+            stats = seeds.groupby("frac").agg(["mean", "std", "count"])
+            ax.errorbar(
+                stats.index * 100,
+                stats["mean"],
+                yerr=stats["std"].fillna(0),
+                marker="o",
+                capsize=3,
+                label=f"{label} (n={int(stats['count'].min())})",
+            )
+        ax.set_xscale("log")
+        ax.set_xticks([10, 25, 50, 100], ["10", "25", "50", "100"])
+        ax.set_xlabel("labelled training trials (%)")
+        ax.set_ylabel("window accuracy (%)")
+        ax.set_title(model)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
