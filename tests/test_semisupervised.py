@@ -191,9 +191,7 @@ def test_without_stage1_the_unlabelled_trials_are_unused_and_said_so():
     y_part[:6] = UNLABELED
     with pytest.warns(UserWarning, match="6 unlabelled trial"):
         a = EEGVIDClassifier("EEGNetv4", pretrain=False, max_epochs=1, **FAST).fit(X, y_part)
-    b = _quiet_fit(
-        EEGVIDClassifier("EEGNetv4", pretrain=False, max_epochs=1, **FAST), X[6:], y[6:]
-    )
+    b = _quiet_fit(EEGVIDClassifier("EEGNetv4", pretrain=False, max_epochs=1, **FAST), X[6:], y[6:])
     assert not set(range(6)) & set(a.train_events_.tolist())
     # plain = the labelled part alone: the same split (mapped) and the same scaling
     assert (b.val_events_ + 6).tolist() == a.val_events_.tolist()

@@ -163,7 +163,7 @@ _DOC_PARAMS = """
         ``stage1_data``), never the study's.
     label_fraction : float, default=1.0
         Fraction of the training trials that keep their label, drawn per
-        subject and class from the seed; the rest join the fit unlabelled
+        subject from the seed (never from the labels); the rest join the fit unlabelled
         (see :mod:`skeegvid.evaluation.semisupervised`).
 
     Returns

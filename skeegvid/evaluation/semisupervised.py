@@ -4,7 +4,7 @@ Two protocol options build on :mod:`skeegvid.labels` (``-1`` / ``None`` marks
 an unlabelled trial):
 
 - ``label_fraction < 1`` keeps the labels of that fraction of the training
-  trials, drawn per (subject, class) from the seed, and marks the rest
+  trials, drawn per subject from the seed (never from the labels), and marks the rest
   unlabelled: Stage 1 learns from every training trial, Stage 2 and a plain
   network from the labelled ones only (the label-scarcity curve);
 - ``stage1_data="train+test"`` appends the test trials' EEG, unlabelled, to
@@ -46,13 +46,14 @@ def check_label_fraction(label_fraction) -> float:
     return fraction
 
 
-def labeled_subset(y, groups, fraction: float, seed) -> np.ndarray:
-    """Which trials keep their label: ``fraction`` of each (group, class), at least one.
+def labeled_subset(groups, fraction: float, seed) -> np.ndarray:
+    """Which trials keep their label: ``fraction`` of each group (subject), at least one.
+
+    The draw never reads a label, so the labels it hides cannot change which
+    trials it hides (nor, then, anything the estimator sees).
 
     Parameters
     ----------
-    y : array-like of shape (n_trials,)
-        Labels.
     groups : array-like of shape (n_trials,)
         A group per trial (the subject), so that each keeps its share.
     fraction : float
@@ -66,17 +67,16 @@ def labeled_subset(y, groups, fraction: float, seed) -> np.ndarray:
     ndarray of bool, shape (n_trials,)
     """
     fraction = check_label_fraction(fraction)
-    y, groups = np.asarray(y), np.asarray(groups)
-    keep = np.zeros(len(y), dtype=bool)
+    groups = np.asarray(groups)
+    keep = np.zeros(len(groups), dtype=bool)
     if fraction == 1.0:
         keep[:] = True
         return keep
     rng = check_random_state(seed)
     for group in sorted(set(groups.tolist()), key=str):
-        for label in sorted(set(y[groups == group].tolist()), key=str):
-            members = np.flatnonzero((groups == group) & (y == label))
-            n_keep = max(1, int(round(fraction * len(members))))
-            keep[rng.choice(members, size=n_keep, replace=False)] = True
+        members = np.flatnonzero(groups == group)
+        n_keep = max(1, int(round(fraction * len(members))))
+        keep[rng.choice(members, size=n_keep, replace=False)] = True
     return keep
 
 
@@ -102,7 +102,7 @@ def fit_set(
     train, test : ndarray of bool, shape (n_trials,)
         The fold's training and test trials.
     groups : ndarray of shape (n_trials,), optional
-        Subject of each trial (``label_fraction`` draws per subject and class).
+        Subject of each trial (``label_fraction`` draws per subject).
     stage1_data : {"train", "train+test"}, default="train"
         ``"train+test"`` appends the test trials, unlabelled.
     label_fraction : float, default=1.0
@@ -127,7 +127,7 @@ def fit_set(
     if fraction == 1.0 and stage1_data == "train":
         return X_fit, y_train  # the study's setting, untouched
     groups_train = np.zeros(len(y_train)) if groups is None else np.asarray(groups)[train]
-    keep = labeled_subset(y_train, groups_train, fraction, seed)
+    keep = labeled_subset(groups_train, fraction, seed)
     y_fit = np.empty(len(y_train), dtype=object)
     y_fit[keep] = list(y_train[keep])
     if stage1_data == "train+test":

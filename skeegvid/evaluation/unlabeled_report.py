@@ -106,8 +106,8 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "Not the study's setting: *TLP + test EEG* also fits Stage 1 on the test trials' EEG "
         "without labels (normalisation, validation split and checkpoint selection from the "
         "labelled training trials only; test labels read only after predicting); a label "
-        "fraction below 100 % keeps that share of the training labels (per subject and class, "
-        "drawn from the seed) and gives the rest to Stage 1 unlabelled, while the plain "
+        "fraction below 100 % keeps that share of the training labels (per subject, drawn "
+        "from the seed without reading the labels) and gives the rest to Stage 1 unlabelled, while the plain "
         "network trains on the labelled part only.",
         "",
         "| protocol | labelled | backbone | arm | n seeds | window % | trial % |",
