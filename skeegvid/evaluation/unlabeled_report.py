@@ -107,8 +107,8 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "without labels (normalisation, validation split and checkpoint selection from the "
         "labelled training trials only; test labels read only after predicting); a label "
         "fraction below 100 % keeps that share of the training labels (per subject, drawn "
-        "from the seed without reading the labels) and gives the rest to Stage 1 unlabelled, while the plain "
-        "network trains on the labelled part only.",
+        "from the seed without reading the labels) and gives the rest to Stage 1 "
+        "unlabelled, while the plain network trains on the labelled part only.",
         "",
         "| protocol | labelled | backbone | arm | n seeds | window % | trial % |",
         "|---|---|---|---|---|---|---|",
