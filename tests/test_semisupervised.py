@@ -226,3 +226,22 @@ def test_grid_search_over_lambda_cls_with_partial_labels():
     )
     assert np.all(np.isfinite(search.cv_results_["mean_test_score"]))
     assert search.best_estimator_.classes_.tolist() == [0, 1]
+
+
+def test_linear_probe_pipeline_with_partial_labels():
+    """Stage 1 on every trial, then scikit-learn's own semi-supervised head."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.semi_supervised import SelfTrainingClassifier
+
+    X, y = planted_trials(n_trials=32, n_windows=3, seed=10)
+    y_part = y.copy()
+    y_part[::2] = UNLABELED
+    pipe = make_pipeline(
+        TLPPretrainer("EEGNetv4", max_epochs=1, **FAST),
+        SelfTrainingClassifier(LogisticRegression(max_iter=500)),
+    )
+    _quiet_fit(pipe, X, y_part)
+    assert pipe[0].classes_.tolist() == [0, 1]
+    assert pipe.classes_.tolist() == [0, 1]
+    assert set(pipe.predict(X).tolist()) <= {0, 1}

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Unlabelled EEG in Stage 1 on BCI IV-2b (issue 13), as resumable queues.
+#
+#   bash benchmarks/unlabeled_2b.sh scarcity      # label-scarcity curve, pooled
+#   bash benchmarks/unlabeled_2b.sh transductive  # test sessions' EEG in Stage 1, pooled
+#   bash benchmarks/unlabeled_2b.sh loso          # held-out subject's EEG in Stage 1
+#
+# SEEDS (default 0-4; the issue's LOSO grid is 0-2) and MODELS (default
+# eegnet,shallow) narrow a queue. Every finished run is appended to the
+# folder's results.csv and skipped when the queue starts again, so a stopped
+# queue resumes where it stopped; two queues can share the pooled folder (one
+# torch thread each). The study-setting rows (label fraction 1, Stage 1 on the
+# training sessions) of the pooled folder are the same runs as
+# bciciv2b_pooled_cpu's, copied there so that the report can pair them.
+# Data: SKEEGVID_DATA or ../shared/data.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+RESULTS=benchmarks/results
+SEEDS=${SEEDS:-0-4}
+MODELS=${MODELS:-eegnet,shallow}
+run() { skeegvid benchmark --dataset bciciv2b --budget cpu --threads 1 --models "$MODELS" "$@"; }
+
+case "${1:-scarcity}" in
+scarcity)
+    run --protocol pooled --pretrain both --seeds "$SEEDS" --label-fraction 0.1,0.25,0.5 \
+        --out $RESULTS/bciciv2b_pooled_cpu_unlabeled
+    ;;
+transductive)
+    run --protocol pooled --pretrain yes --seeds "$SEEDS" --stage1-data train+test \
+        --out $RESULTS/bciciv2b_pooled_cpu_unlabeled
+    ;;
+loso)
+    run --protocol loso --pretrain both --seeds "${SEEDS}" --stage1-data train,train+test \
+        --out $RESULTS/bciciv2b_loso_cpu_unlabeled
+    ;;
+*)
+    echo "usage: $0 scarcity|transductive|loso" >&2
+    exit 2
+    ;;
+esac
