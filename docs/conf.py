@@ -36,8 +36,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
-import skeegvid  # noqa: E402
 from sphinx_gallery.sorting import ExplicitOrder  # noqa: E402
+
+import skeegvid  # noqa: E402
 
 project = "skeegvid"
 author = "the skeegvid developers"

@@ -143,7 +143,15 @@ def stages_figure(path):
     ax = ax2
     ax.set_title("Stage 2: decoding (EEGVIDClassifier)", fontsize=11)
     box(ax, 0.2, 5.6, 3.6, 0.8, "$x_{t-3} \\ldots x_t$ (history only)", BLUE)
-    box(ax, 0.2, 3.4, 3.6, 1.6, "pretrained stack\n$E_\\theta$, $G_\\psi$, $W_\\phi$\n(fine-tuned)", GREEN)
+    box(
+        ax,
+        0.2,
+        3.4,
+        3.6,
+        1.6,
+        "pretrained stack\n$E_\\theta$, $G_\\psi$, $W_\\phi$\n(fine-tuned)",
+        GREEN,
+    )
     arrow(ax, (2.0, 5.6), (2.0, 5.05))
     box(ax, 0.2, 1.5, 3.6, 1.2, "decoder input\n$u_t = [S_t, c_t, w_t]$", BLUE, alpha=0.12)
     arrow(ax, (2.0, 3.4), (2.0, 2.75))
