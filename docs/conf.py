@@ -23,6 +23,7 @@ Environment variables:
 from __future__ import annotations
 
 import os
+import re
 import socket
 import sys
 from pathlib import Path
@@ -190,8 +191,16 @@ html_context = {"default_mode": "light"}
 
 
 # -- API pages: document what skeegvid defines, not what it inherits ---------
+_SKORCH_HOOKS = re.compile(r"on_(train|epoch|batch|grad)_(begin|end)|on_grad_computed|initialize")
+
+
 def _skip_foreign_member(app, what, name, obj, skip, options):
-    """Skip methods inherited from scikit-learn, skorch, torch, MOABB, ..."""
+    """Skip methods inherited from scikit-learn, skorch, torch, MOABB, ...
+
+    and the callbacks' skorch hooks (``on_epoch_end``, ...): skorch documents those.
+    """
+    if _SKORCH_HOOKS.fullmatch(name):
+        return True
     if what in ("method", "attribute", "property", "class") and not name.startswith("_"):
         func = getattr(obj, "fget", obj)
         module = getattr(func, "__module__", None) or ""
@@ -223,7 +232,7 @@ def _collect_results() -> None:
     copies make them pages of the user guide. Headings are made unique, and
     references to the study's method point to the method page.
     """
-    import re
+
     import shutil
 
     out = HERE / "results"

@@ -260,6 +260,11 @@ class ContextEstimatorMixin:
     def window_trial_index(self, X) -> np.ndarray:
         """Trial index of each window of the per-window methods (no network run).
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
         Returns
         -------
         ndarray of shape (n_windows_total,)
@@ -270,14 +275,35 @@ class ContextEstimatorMixin:
 
     # -- saving ------------------------------------------------------------------
     def save(self, path, **kwargs):
-        """Save without pickle (JSON + safetensors); see :func:`skeegvid.persistence.save`."""
+        """Save without pickle (JSON + safetensors); see :func:`skeegvid.persistence.save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A folder, or a file name ending in ``.zip``.
+        **kwargs
+            Passed to :func:`skeegvid.persistence.save` (e.g. ``overwrite=True``).
+
+        Returns
+        -------
+        pathlib.Path
+            Where it was written.
+        """
         from .persistence import save
 
         return save(self, path, **kwargs)
 
     @classmethod
     def load(cls, path, **kwargs):
-        """Load a save of this class; see :func:`skeegvid.persistence.load`."""
+        """Load a save of this class; see :func:`skeegvid.persistence.load`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            What :meth:`save` wrote.
+        **kwargs
+            Passed to :func:`skeegvid.persistence.load` (e.g. ``device="cpu"``).
+        """
         from .persistence import load
 
         est = load(path, **kwargs)

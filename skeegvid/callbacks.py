@@ -114,7 +114,15 @@ class SelectionScore(Callback):
         self.prefix = prefix
 
     def on_epoch_end(self, net, **kwargs):
-        """Write the score of the epoch that just ended."""
+        """Write the score of the epoch that just ended.
+
+        Parameters
+        ----------
+        net : skorch.NeuralNet
+            The network being trained.
+        **kwargs
+            skorch's callback arguments (unused).
+        """
         row = net.history[-1]
         values = {t: row.get(f"{self.prefix}_{t}") for t in self.terms}
         net.history.record(f"{self.prefix}_selection", float(self.score(values)))

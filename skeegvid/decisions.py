@@ -78,6 +78,11 @@ class WindowDecisionMixin:
     def decision_function_windows(self, X) -> np.ndarray:
         """Raw scores (logits) of every window, windows in trial order.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
         Returns
         -------
         ndarray of shape (n_windows_total, n_classes)
@@ -86,6 +91,11 @@ class WindowDecisionMixin:
 
     def predict_proba_windows(self, X) -> np.ndarray:
         """Class probabilities of every window (the study's level).
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
 
         Returns
         -------
@@ -96,6 +106,11 @@ class WindowDecisionMixin:
     def predict_windows(self, X) -> np.ndarray:
         """Predicted label of every window.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
         Returns
         -------
         ndarray of shape (n_windows_total,)
@@ -105,6 +120,11 @@ class WindowDecisionMixin:
 
     def predict_with_windows(self, X) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Trial labels, window labels and each window's trial, from ONE model run.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
 
         Returns
         -------
@@ -124,6 +144,11 @@ class WindowDecisionMixin:
     def decision_function(self, X) -> np.ndarray:
         """Trial scores from the window decisions, as set by ``decision``.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
         Returns
         -------
         ndarray of shape (n_trials, n_classes), or (n_trials,) with two classes
@@ -138,6 +163,11 @@ class WindowDecisionMixin:
     def predict_proba(self, X) -> np.ndarray:
         """Trial class probabilities (normalised trial scores).
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
         Returns
         -------
         ndarray of shape (n_trials, n_classes)
@@ -149,6 +179,11 @@ class WindowDecisionMixin:
 
     def predict(self, X) -> np.ndarray:
         """Trial labels.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
 
         Returns
         -------
@@ -173,6 +208,15 @@ class WindowDecisionMixin:
     def score(self, X, y, sample_weight=None) -> float:
         """Trial accuracy.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        y : array-like of shape (n_trials,)
+            True labels.
+        sample_weight : array-like of shape (n_trials,), optional
+            Weights of the trials.
+
         Returns
         -------
         float
@@ -183,6 +227,13 @@ class WindowDecisionMixin:
 
     def score_windows(self, X, y) -> float:
         """Window accuracy (each window carries its trial's label).
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        y : array-like of shape (n_trials,)
+            True labels. Each window carries its trial's label.
 
         Returns
         -------

@@ -64,6 +64,18 @@ class WindowPipeline(Pipeline):
     ``transform_windows`` and ``window_trial_index`` apply every transformer,
     then the final step's method of the same name; each exists only when the
     final step has it. Everything else is scikit-learn's Pipeline.
+
+    Parameters
+    ----------
+    steps : list of (str, estimator) tuples
+        As in :class:`~sklearn.pipeline.Pipeline`; :func:`skeegvid.make_pipeline`
+        names them for you.
+    transform_input : list of str, optional
+        As in :class:`~sklearn.pipeline.Pipeline`.
+    memory : str or object with the joblib.Memory interface, optional
+        As in :class:`~sklearn.pipeline.Pipeline`.
+    verbose : bool, default=False
+        As in :class:`~sklearn.pipeline.Pipeline`.
     """
 
 

@@ -214,7 +214,7 @@ def test_constraints_pin_every_dependency_inside_its_range():
     pins = _constraints()
     assert "skeegvid" not in pins, "the constraints must not pin skeegvid itself"
     wanted = dict(_core())
-    for name in ("dev", "scene", "dist"):
+    for name in ("dev", "scene", "dist", "docs"):
         wanted.update({_name(r): _specifier(r) for r in _extras().get(name, [])})
     for name, spec in wanted.items():
         assert name in pins, f"{name} is not pinned in {CONSTRAINTS.name}"

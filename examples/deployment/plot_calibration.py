@@ -10,7 +10,7 @@ fine-tuned weights. The input decoder is left unchanged.
 
 Data: two simulated users (the simulator's ``random_state`` draws another set
 of channel gains, offsets, noise, saccade timing and gaze calibration, our
-stand-in for another person), a 2 x 2 grid (chance 25 %). User A gives three
+stand-in for another person), a 2 x 4 grid (chance 12.5 %), cues of 3-6 s. User A gives three
 days of training cues; user B one calibration day and one test day. Three
 decoders are scored on B's test day:
 
@@ -39,13 +39,14 @@ print(f"size {SIZE!r}: {size}")
 from skeegvid import make_preprocessing
 from skeegvid.datasets import simulate_vig48
 
-common = dict(grid_shape=(2, 2), fixed_duration=4.0)
+common = dict(grid_shape=(2, 4))
 user_a = simulate_vig48(n_days=3, n_trials_per_day=size["n_a"], random_state=0, **common)
 user_b = simulate_vig48(n_days=2, n_trials_per_day=size["n_b"], random_state=1, **common)
 sfreq = user_a.sfreq
 X_a, y_a = user_a.X, user_a.y
-X_cal, y_cal = user_b.X[user_b.day == 0], user_b.y[user_b.day == 0]
-X_test, y_test = user_b.X[user_b.day == 1], user_b.y[user_b.day == 1]
+X_cal = [x for x, d in zip(user_b.X, user_b.day) if d == 0]  # variable-length cues: lists
+X_test = [x for x, d in zip(user_b.X, user_b.day) if d == 1]
+y_cal, y_test = user_b.y[user_b.day == 0], user_b.y[user_b.day == 1]
 
 # %%
 # The preprocessing's channel standardisation is fitted per user, on that
@@ -91,5 +92,5 @@ for name, model in [
         f"{name:<34} {model.score(X_test, y_test):>7.1%} "
         f"{model.score_windows(X_test, y_test):>7.1%}"
     )
-print(f"{'chance':<34} {0.25:>7.1%} {0.25:>7.1%}")
+print(f"{'chance':<34} {0.125:>7.1%} {0.125:>7.1%}")
 print(f"calibration: {len(calibrated.history_)} Stage 2 epochs, Stage 1 not re-run")

@@ -25,9 +25,9 @@ MOABB hands skeegvid arrays in microvolts; the estimators' input scaling makes
 the unit irrelevant. For real data, ``skeegvid.datasets.BCIIV2bLocal`` serves
 the local BCI IV-2b export to MOABB the same way.
 
-Measured at the default size (about 2 min on 2 CPU cores, 1 torch thread),
+Measured at the default size (109 s on 2 busy CPU cores, 1 torch thread),
 mean accuracy over 2 subjects x 2 folds: TS+LR 23.7 %, window-shape+LR
-51.8 %, EEGNet 64.1 %, TLP-EEGNet 74.5 % (chance 12.5 %): one seed and 4
+51.8 %, EEGNet 64.1 %, TLP-EEGNet 70.6 % (chance 12.5 %): one seed and 4
 folds of 96 test cues, about 5 points of sampling error each.
 """
 

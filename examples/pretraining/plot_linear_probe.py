@@ -18,11 +18,14 @@ Data: the VIG-48 simulator on a 2 x 4 grid (8 classes, chance 12.5 %), 96
 cues of 3-6 s a day, trained on days 0-1 and tested on day 2 (a cross-day
 split: gains, offsets and gaze calibration change between days).
 
-Measured at the default size (seeds 0-1, 20 Stage 1 epochs; about 2 min on
-2 CPU cores with 1 torch thread), mean window / trial accuracy: untrained
-65.4 / 72.9 %, latent only 71.9 / 79.2 %, TLP 78.1 / 80.2 %. On this data
-Stage 1 makes the embeddings more linearly decodable, and the weak label
-guidance does about half of it.
+Measured at the default size (seeds 0-1, 15 Stage 1 epochs; 97 s on 2 busy
+CPU cores with 1 torch thread), mean window / trial accuracy: untrained 66.5 /
+73.0 %, latent only 58.1 / 59.4 %, TLP 77.6 / 80.7 %. With weak label
+guidance Stage 1 makes the embeddings more linearly decodable (+11 points of
+window accuracy, both seeds); latent prediction alone, at this budget, makes
+them less so (an earlier run with 20 epochs had it 6.5 points above the
+untrained stack). Two seeds and ~400 test windows: about 2 points of sampling
+error per number.
 """
 
 # %%

@@ -17,9 +17,9 @@ next to the checkout), 45 files ``B0101T.mat`` ... ``B0905E.mat``. skeegvid
 downloads nothing; without the files this example says where it looked and
 stops.
 
-**Protocol.** At the default size: subjects 1-3, each subject's training
+**Protocol.** At the default size: subjects 1 and 2, each subject's training
 sessions 01T-03T pooled for training and session 04E for testing (the study's
-pooled cross-session protocol on three of its nine subjects), one seed, a few
+pooled cross-session protocol on two of its nine subjects), one seed, a few
 epochs. Chance is 50 %. This is a minutes-long illustration, not the study's
 budget: the measured table over all nine subjects, with seeds, paired
 intervals and a compute-matched arm, is on the :doc:`/benchmarks` pages. There,
@@ -43,7 +43,7 @@ SIZE = os.environ.get("SKEEGVID_EXAMPLE_SIZE", "default")
 DEVICE = os.environ.get("SKEEGVID_DEVICE", "cpu")
 SIZES = {
     "tiny": dict(subjects=[1], test=["04E"], stage1=1, stage2=1, patience=None, seeds=[0]),
-    "default": dict(subjects=[1, 2, 3], test=["04E"], stage1=6, stage2=8, patience=None, seeds=[0]),
+    "default": dict(subjects=[1, 2], test=["04E"], stage1=6, stage2=8, patience=None, seeds=[0]),
     "full": dict(
         subjects=list(range(1, 10)),
         test=["04E", "05E"],

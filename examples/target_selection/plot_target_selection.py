@@ -21,11 +21,11 @@ study, on simulated data and offline (no network, no model weights):
    candidate cells drawn at random around the target (J = 48: every cell, the
    decoder's plain Top-1).
 
-Measured at the default size (seed 0, about 1.7 min on 2 CPU cores with one
-torch thread): EEG-VID's unconstrained 48-way argmax is right for 16.7 % of
-the cues (8 x chance), yet among the 4 objects of a scene it picks the target
-in 57.3 % of the cues (chance 25 %). The fewer the candidates, the higher the
-accuracy.
+Measured at the default size (seed 0, 111 s on 2 busy CPU cores with one
+torch thread): EEG-VID's unconstrained 48-way argmax is right for 14.6 % of
+the cues (7 x chance), yet among the 4 objects of a scene it picks the target
+in 55.2 % of the cues and 56.8 % of the 1-s windows (chance 25 %). The fewer
+the candidates, the higher the accuracy.
 """
 
 # %%

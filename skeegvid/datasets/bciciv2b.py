@@ -55,6 +55,20 @@ def _check_selection(subjects, sessions) -> tuple[list[int], list[str]]:
 def bciciv2b_file(subject: int, session: str, path: str | os.PathLike | None = None) -> Path:
     """Path of one session file, e.g. ``B0104E.mat`` for subject 1, session ``"04E"``.
 
+    Parameters
+    ----------
+    subject : int
+        1 to 9.
+    session : str
+        One of ``"01T", "02T", "03T", "04E", "05E"``.
+    path : path-like, optional
+        The ``bciciv2b`` folder or the data folder that holds it (default:
+        :func:`skeegvid.config.data_dir`).
+
+    Returns
+    -------
+    pathlib.Path
+
     Raises
     ------
     FileNotFoundError
@@ -220,5 +234,18 @@ class BCIIV2bLocal(BaseDataset):
         return sessions
 
     def data_path(self, subject, path=None, force_update=False, update_path=None, verbose=None):
-        """Local files of ``subject`` (nothing is downloaded)."""
+        """Local files of ``subject`` (nothing is downloaded).
+
+        Parameters
+        ----------
+        subject : int
+            The subject.
+        path, force_update, update_path, verbose
+            MOABB's arguments; nothing is downloaded.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The subject's five session files.
+        """
         return [bciciv2b_file(subject, s, path or self.path) for s in BCIIV2B_SESSIONS]

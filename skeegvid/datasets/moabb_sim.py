@@ -15,6 +15,16 @@ def cell_event_names(grid_shape: tuple[int, int]) -> list[str]:
 
     Cell ``i`` (row ``i // M``, column ``i % M``) is named ``cell_{i}`` with
     at least two digits, so names sort in cell order.
+
+    Parameters
+    ----------
+    grid_shape : (int, int)
+        ``(N, M)``.
+
+    Returns
+    -------
+    list of str
+        ``N * M`` names, in cell order.
     """
     n_rows, n_cols = _check_grid(grid_shape)
     n_cells = n_rows * n_cols
@@ -133,7 +143,20 @@ class SimulatedVIG48Dataset(BaseDataset):
         return sessions
 
     def data_path(self, subject, path=None, force_update=False, update_path=None, verbose=None):
-        """Nothing to download: the data are simulated on demand."""
+        """Nothing to download: the data are simulated on demand.
+
+        Parameters
+        ----------
+        subject : int
+            The subject.
+        path, force_update, update_path, verbose
+            MOABB's arguments; nothing is downloaded.
+
+        Returns
+        -------
+        list of str
+            Always empty: the data are simulated.
+        """
         return []
 
 
@@ -156,6 +179,10 @@ def make_moabb_paradigm(dataset, fmin: float | None = None, fmax: float | None =
     **kwargs
         Passed to :class:`~moabb.paradigms.MotorImagery` (``tmin``, ``tmax``,
         ``resample``, ``channels``, ``scorer``...).
+
+    Returns
+    -------
+    moabb.paradigms.MotorImagery
 
     Examples
     --------

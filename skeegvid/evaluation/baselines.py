@@ -67,6 +67,13 @@ class WindowedClassifier(WindowDecisionMixin, ClassifierMixin, BaseEstimator):
     def fit(self, X, y):
         """Fit on every window of every trial.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials.
+        y : array-like of shape (n_trials,)
+            Labels; every window carries its trial's.
+
         Returns
         -------
         self
@@ -89,6 +96,11 @@ class WindowedClassifier(WindowDecisionMixin, ClassifierMixin, BaseEstimator):
 
     def window_trial_index(self, X) -> np.ndarray:
         """Trial index of each window of :meth:`predict_windows`.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
 
         Returns
         -------

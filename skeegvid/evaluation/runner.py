@@ -193,6 +193,10 @@ def run_benchmark(
     raise_errors : bool
         Stop at the first failing run (default: log it to ``errors.log``,
         go on; it is retried on the next call).
+    data_path : path-like, optional
+        The data folder for ``"bciciv2b"`` (default: ``SKEEGVID_DATA`` or ``../shared/data``).
+    sfreq : float, optional
+        Sampling rate of an array dataset.
 
     Returns
     -------

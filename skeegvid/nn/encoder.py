@@ -242,6 +242,9 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
         speed: 256 samples -> 64 tokens with ``pool=4``). ``1`` disables it.
     dropout : float
         Dropout in the residual blocks, the Transformer and the fusion MLP.
+    n_chans, n_outputs, n_times, chs_info, input_window_seconds, sfreq
+        braindecode's signal parameters (``EEGModuleMixin``); give those the others
+        do not imply.
 
     Notes
     -----
@@ -412,6 +415,10 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
         ----------
         x : tensor of shape (batch, n_chans, n_times)
             Windows.
+
+        Returns
+        -------
+        tensor of shape (batch, latent_dim)
         """
         z_temp = self.temporal_embedding(x)
         z_stat = self.statistical_embedding(x)
@@ -419,5 +426,14 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
         return self.fusion(q)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Class logits ``final_layer(S_t)``, ``(batch, n_outputs)``."""
+        """Class logits ``final_layer(S_t)``, ``(batch, n_outputs)``.
+
+        Parameters
+        ----------
+        x : tensor of shape (batch, n_chans, n_times)
+
+        Returns
+        -------
+        tensor of shape (batch, n_outputs)
+        """
         return self.final_layer(self.features(x))

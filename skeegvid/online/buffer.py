@@ -43,7 +43,15 @@ class SampleRing:
         return None if self.n_total == 0 else float(self._ts[(self.n_total - 1) % self.capacity])
 
     def append(self, x: np.ndarray, timestamps: np.ndarray, filled: np.ndarray | None = None):
-        """Add samples ``x`` (n_chans, n) with their timestamps (n,)."""
+        """Add samples ``x`` (n_chans, n) with their timestamps (n,).
+
+        Parameters
+        ----------
+        x : ndarray of shape (n_chans, n)
+        timestamps : ndarray of shape (n,)
+        filled : ndarray of shape (n,) of bool, optional
+            Which samples were filled in for a gap.
+        """
         n = x.shape[1]
         if n > self.capacity:  # only the newest fit
             drop = n - self.capacity
@@ -66,7 +74,19 @@ class SampleRing:
         return np.arange(start, stop) % self.capacity
 
     def get(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, int]:
-        """Samples ``start:stop`` (absolute), their timestamps, and how many were filled."""
+        """Samples ``start:stop`` (absolute), their timestamps, and how many were filled.
+
+        Parameters
+        ----------
+        start, stop : int
+            Absolute sample indices.
+
+        Returns
+        -------
+        x : ndarray of shape (n_chans, stop - start)
+        timestamps : ndarray of shape (stop - start,)
+        n_filled : int
+        """
         idx = self._index(start, stop)
         return self._data[:, idx], self._ts[idx], int(self._filled[idx].sum())
 
@@ -75,6 +95,15 @@ class SampleRing:
 
         None when the timestamp is newer than every sample held; an index
         below :attr:`oldest` (possibly negative) when it is older than the buffer.
+
+        Parameters
+        ----------
+        timestamp : float
+        sfreq : float
+
+        Returns
+        -------
+        int or None
         """
         if self.n_total == 0:
             return None
@@ -111,11 +140,22 @@ class WindowSchedule:
         self.n_cut = 0
 
     def close(self, stop: int) -> None:
-        """No window of this segment may end after ``stop``."""
+        """No window of this segment may end after ``stop``.
+
+        Parameters
+        ----------
+        stop : int
+            Absolute sample index.
+        """
         self.stop = int(stop)
 
     def next_window(self) -> tuple[int, int] | None:
-        """``(start, stop)`` of the next window, None when the segment is over."""
+        """``(start, stop)`` of the next window, None when the segment is over.
+
+        Returns
+        -------
+        tuple of (int, int) or None
+        """
         if self.n_windows is not None and self.n_cut >= self.n_windows:
             return None
         start = self.start + self.n_cut * self.window_size

@@ -51,8 +51,8 @@ class CausalPreprocessor:
     sos : ndarray of shape (n_sections, 6), optional
         Band-pass second-order sections (``BandPassFilter.sos_``); None: no band-pass.
     passes : {1, 2}, default=1
-        Causal passes of the band-pass: 1 is the plain causal Butterworth (|H|),
-        2 runs it twice to match the offline magnitude response |H|² (twice the
+        Causal passes of the band-pass: 1 is the plain causal Butterworth (``|H|``),
+        2 runs it twice to match the offline magnitude response ``|H|²`` (twice the
         delay).
     clip_z : float or None, default=None
         Robust z-score of the clipping (``RobustClipper.z``); None: no clipping.

@@ -90,13 +90,28 @@ class LatentCache:
 
         ``first`` is 1 for the first window of a segment, whose history is
         the window itself repeated (left padding, SPEC §2).
+
+        Parameters
+        ----------
+        latent_dim : int
+            ``d``, for the zeros of an empty cache.
+
+        Returns
+        -------
+        prev : tensor of shape (1, K - 1, d)
+        first : tensor of shape (1, 1, 1)
         """
         if self._fresh:
             return torch.zeros(1, self.n_history - 1, latent_dim), torch.ones(1, 1, 1)
         return torch.stack(tuple(self._latents))[None], torch.zeros(1, 1, 1)
 
     def push(self, latent: torch.Tensor) -> None:
-        """Remember the latent ``(d,)`` of the window just encoded."""
+        """Remember the latent ``(d,)`` of the window just encoded.
+
+        Parameters
+        ----------
+        latent : tensor of shape (d,)
+        """
         if self._fresh:
             self._latents.extend([latent] * (self._latents.maxlen or 0))
             self._fresh = False
@@ -206,7 +221,17 @@ class IncrementalModel:
         self._windows.clear()
 
     def prepare(self, window: np.ndarray) -> np.ndarray:
-        """The window as the network sees it: float32, the estimator's input scaling."""
+        """The window as the network sees it: float32, the estimator's input scaling.
+
+        Parameters
+        ----------
+        window : ndarray of shape (n_chans, window_size)
+            One preprocessed window.
+
+        Returns
+        -------
+        ndarray of shape (1, n_chans, window_size), float32
+        """
         w = np.asarray(window, dtype=np.float32)[None]  # validated trials are float32
         return w if self._scaling is None else self._scaling.apply(w)
 

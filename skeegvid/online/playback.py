@@ -120,7 +120,12 @@ class ReplayResult:
     decoder: object = field(default=None, repr=False)
 
     def summary(self) -> dict:
-        """The numbers, JSON-ready."""
+        """The numbers, JSON-ready.
+
+        Returns
+        -------
+        dict
+        """
         return {
             k: getattr(self, k)
             for k in (

@@ -59,6 +59,8 @@ class WindowDecision:
         Seconds from the last sample's timestamp to the decision (stream clock).
     n_filled : int
         Samples of the window that were missing from the stream and filled.
+    kind : str
+        ``"window"`` (a :class:`TrialDecision` has ``"trial"``).
     """
 
     index: int
@@ -100,6 +102,8 @@ class TrialDecision:
         Timestamps of the first sample of the first window and of the last
         sample of the last window.
     windows : list of WindowDecision
+    kind : str
+        ``"trial"``.
     """
 
     segment: int
@@ -126,7 +130,12 @@ class RunningAccuracy:
         self.n_labelled = 0
 
     def update(self, decision) -> None:
-        """Count one decision (ignored without a true label)."""
+        """Count one decision (ignored without a true label).
+
+        Parameters
+        ----------
+        decision : WindowDecision or TrialDecision
+        """
         if decision.correct is not None:
             self.n_labelled += 1
             self.n_correct += int(decision.correct)

@@ -30,7 +30,17 @@ class Segmenter(Protocol):
     """What :class:`~skeegvid.selection.CandidateSelector` needs from a segmenter."""
 
     def segment(self, image: np.ndarray) -> np.ndarray:
-        """Return a boolean mask stack ``(n_objects, H, W)`` for an RGB image ``(H, W, 3)``."""
+        """Return a boolean mask stack ``(n_objects, H, W)`` for an RGB image ``(H, W, 3)``.
+
+        Parameters
+        ----------
+        image : ndarray of shape (H, W, 3)
+            An RGB image.
+
+        Returns
+        -------
+        ndarray of shape (n_objects, H, W) of bool
+        """
         ...
 
 
@@ -145,7 +155,17 @@ class ClassicalSegmenter:
         )
 
     def background_distance(self, image) -> np.ndarray:
-        """Per-pixel colour difference ΔE ``(H, W)`` to the modelled table colour."""
+        """Per-pixel colour difference ΔE ``(H, W)`` to the modelled table colour.
+
+        Parameters
+        ----------
+        image : ndarray of shape (H, W, 3)
+            An RGB image.
+
+        Returns
+        -------
+        ndarray of shape (H, W)
+        """
         from skimage.color import deltaE_cie76, rgb2lab
 
         rgb = check_image(image)
@@ -334,7 +354,17 @@ class SAMSegmenter:
         return self._generator
 
     def segment(self, image) -> np.ndarray:
-        """Segment an RGB image; returns a boolean stack ``(n_objects, H, W)``."""
+        """Segment an RGB image; returns a boolean stack ``(n_objects, H, W)``.
+
+        Parameters
+        ----------
+        image : ndarray of shape (H, W, 3)
+            An RGB image.
+
+        Returns
+        -------
+        ndarray of shape (n_objects, H, W) of bool
+        """
         rgb = _to_uint8(image)
         height, width = rgb.shape[:2]
         records = self._get_generator().generate(rgb)

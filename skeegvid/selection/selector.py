@@ -72,7 +72,7 @@ class CandidateSelector(BaseEstimator):
         The fitted decoder.
     n_cells_ : int
         ``N * M``.
-    cell_columns_ : ndarray of shape (n_cells_,)
+    cell_columns_ : ndarray of shape (n_cells,)
         Column of each cell in the decoder's score matrix, ``-1`` for cells
         the decoder has no class for.
 
@@ -233,6 +233,16 @@ class CandidateSelector(BaseEstimator):
 
         Cells the decoder has no class for are NaN. These are the scores the
         selection uses (``decision_function`` or log-probabilities).
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+
+        Returns
+        -------
+        ndarray of shape (n_trials, n_cells)
+            ``n_cells = n_rows * n_cols``; NaN where the decoder has no class.
         """
         scores, _ = self._scores(X, windows=False)
         full = np.full((len(scores), self.n_cells_), np.nan)
@@ -258,6 +268,14 @@ class CandidateSelector(BaseEstimator):
     def decision_function(self, X, candidates) -> list[np.ndarray]:
         """Decoder scores of each trial's candidates.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        candidates : list of array-like of int, or one array-like of int
+            Each trial's candidate cells (one set for all trials, or one per trial);
+            see the class Notes.
+
         Returns
         -------
         scores : list of ndarray
@@ -272,6 +290,19 @@ class CandidateSelector(BaseEstimator):
 
         The choice is ``argmax_j`` of the decoder's scores at the candidates'
         cells (ties: the lowest ``j``). See the class Notes for ``candidates``.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        candidates : list of array-like of int, or one array-like of int
+            Each trial's candidate cells (one set for all trials, or one per trial);
+            see the class Notes.
+
+        Returns
+        -------
+        ndarray of shape (n_trials,)
+            Index of the chosen candidate in each trial's list.
         """
         return np.array(
             [int(np.argmax(s)) for s in self.decision_function(X, candidates)], dtype=np.int64
@@ -290,6 +321,19 @@ class CandidateSelector(BaseEstimator):
 
         Windows are in the decoder's order (trial by trial); each window uses
         its trial's candidates. Needs the decoder's window methods.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        candidates : list of array-like of int, or one array-like of int
+            Each trial's candidate cells (one set for all trials, or one per trial);
+            see the class Notes.
+
+        Returns
+        -------
+        ndarray of shape (n_windows_total,)
+            Index of the chosen candidate, per window.
         """
         scores, trial_index, cells = self._window_candidates(X, candidates)
         cols = self.cell_columns_
@@ -351,6 +395,21 @@ class CandidateSelector(BaseEstimator):
         Windows whose true object's cell has the top score among the
         candidates, divided by all windows. ``y_object`` is per trial
         ``(n_trials,)`` and applies to every window of the trial.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
+        y_object : array-like of shape (n_trials,)
+            Index of the true object among each trial's candidates.
+        candidates : list of array-like of int, or one array-like of int
+            Each trial's candidate cells (one set for all trials, or one per trial);
+            see the class Notes.
+
+        Returns
+        -------
+        float
+            The fraction of windows whose chosen candidate is the true object.
         """
         scores, trial_index, cells = self._window_candidates(X, candidates)
         y_object = self._check_y_object(y_object, cells)
@@ -369,6 +428,19 @@ class CandidateSelector(BaseEstimator):
         ``J_i`` counts trial ``i``'s distinct candidate cells (its number of
         candidates when they are in distinct cells, the usual case). Needs
         no fitted decoder; a single candidate set gives ``1 / J``.
+
+        Parameters
+        ----------
+        candidates : list of array-like of int, or one array-like of int
+            Each trial's candidate cells (one set for all trials, or one per trial);
+            see the class Notes.
+        n_trials : int, optional
+            Number of trials when ``candidates`` is one set for all trials.
+
+        Returns
+        -------
+        float
+            The mean over trials of ``1 / J_i``.
         """
         cells = self._resolve_candidates(candidates, n_trials)
         return float(np.mean([1.0 / len(np.unique(c)) for c in cells]))
