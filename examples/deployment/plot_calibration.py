@@ -94,3 +94,15 @@ for name, model in [
     )
 print(f"{'chance':<34} {0.125:>7.1%} {0.125:>7.1%}")
 print(f"calibration: {len(calibrated.history_)} Stage 2 epochs, Stage 1 not re-run")
+
+# %%
+# Reading the table
+# -----------------
+# Measured at the default size (80 s on 2 busy CPU cores): user A's decoder
+# reached 97.9 % of user B's test trials without calibration, 89.6 % after
+# it, and a decoder trained on B's 48 calibration cues alone 43.8 % (chance
+# 12.5 %). On this simulator another ``random_state`` is not much of another
+# person, so A's decoder already transfers, and 10 epochs at lr 1e-3 on 48
+# cues cost accuracy: try ``lr=1e-4`` (the study's Stage 2 rate) or fewer
+# epochs, and keep a held-out day to check. Training from scratch on the
+# calibration day alone is the baseline calibration has to beat, and it does.
