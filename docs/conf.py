@@ -62,7 +62,6 @@ source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 templates_path = ["_templates"]
 exclude_patterns = ["_build", "_intersphinx", "generated/*.examples", "auto_examples/*.ipynb"]
-html_static_path = ["_static"]
 
 # -- autodoc / autosummary / numpydoc ---------------------------------------
 autosummary_generate = True
