@@ -8,6 +8,11 @@ The estimators follow scikit-learn's API and wrap braindecode models:
 - :func:`make_pipeline` — a Pipeline that also routes the per-window methods.
 
 Heavy dependencies (torch, braindecode, MOABB) load on first use.
+
+The method is that of "Task-guided latent predictive pretraining for EEG
+decoding and assistive target selection" (the EEG-VID study). The method page
+of the documentation restates it in numbered sections, which the docstrings
+cite as "method §N"; it also sets our measured results beside the study's.
 """
 
 from __future__ import annotations

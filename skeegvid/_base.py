@@ -57,7 +57,7 @@ class ContextEstimatorMixin:
                 raise ValueError(f"window_size must be a positive integer, got {self.window_size}.")
             return size
         if sfreq is not None:
-            return int(round(sfreq))  # one-second windows (SPEC §1)
+            return int(round(sfreq))  # one-second windows (method §1)
         if warn:
             warn_user(
                 f"{type(self).__name__}: the sampling rate is unknown (array input and "

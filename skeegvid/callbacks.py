@@ -1,7 +1,7 @@
 """skorch callbacks of skeegvid: the EMA target update, selection scores, checkpoints.
 
 :class:`EMAUpdate` moves the EMA target encoder after every optimiser step
-(SPEC §5). :class:`SelectionScore` writes the per-epoch score that Stage 1's
+(method §5). :class:`SelectionScore` writes the per-epoch score that Stage 1's
 early stopping watches. :class:`TrainingCheckpoint` makes long fits resumable.
 
 skorch's ``Checkpoint`` / ``LoadInitState`` restore the weights, the

@@ -1,4 +1,4 @@
-"""Stage 2: supervised decoding over the pretrained stack (SPEC §6, §7)."""
+"""Stage 2: supervised decoding over the pretrained stack (method §6, §7)."""
 
 from __future__ import annotations
 
@@ -44,11 +44,11 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
     With the EEG-VID encoder (``module="eegvid"``), Stage 2 keeps the
     Stage 1 encoder, intent branch and predictor and trains a classifier on
     ``u_t = [S_t, c_t, w_t]`` with ``lambda_ce * CE + lambda_coord * L_coord
-    + lambda_keep * L_keep`` (SPEC §6). ``pretrain=False`` is plain
+    + lambda_keep * L_keep`` (method §6). ``pretrain=False`` is plain
     supervised training of the same architecture: no Stage 1, no keep term
     and no EMA target (the study's "w/o Stage 1", which omits predictive
     training). With any other braindecode backbone
-    (the "TLP-" variants, SPEC §7), the pretrained backbone goes back under
+    (the "TLP-" variants, method §7), the pretrained backbone goes back under
     its ORIGINAL classifier head and is fine-tuned per window with the same
     policy as the plain backbone, so ``EEGVIDClassifier("EEGNetv4",
     pretrain=False)`` is the matched plain baseline of
@@ -65,7 +65,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         unfitted ``TLPPretrainer`` is cloned and fitted in ``fit`` (its
         parameters are reachable as ``pretrain__lambda_cls`` for grid
         search); a fitted one is used as is (Stage 2 only, e.g. to calibrate
-        a new user, SPEC §8). ``sklearn.frozen.FrozenEstimator(fitted)``
+        a new user, method §8). ``sklearn.frozen.FrozenEstimator(fitted)``
         keeps a fitted pretrainer fitted through ``clone``.
     grid_shape : (int, int), optional
         ``(N, M)`` grid whose cells are the classes (row ``i // M``, column
@@ -75,7 +75,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         Stage 2 loss weights (``lambda_cls`` always means Stage 1's weak
         guidance, a parameter of the pretrainer).
     lr, weight_decay : float, default=1e-4, 1e-4
-        AdamW settings of Stage 2 (SPEC §10).
+        AdamW settings of Stage 2 (method §10).
     batch_size : int, default=64
         Windows per batch (converted to whole events).
     max_epochs : int, default=300
@@ -119,6 +119,12 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         The fitted input scaling.
     stages_ : list of str
         The stages that ran: ``["stage1", "stage2"]`` or ``["stage2"]``.
+
+    References
+    ----------
+    .. [1] Task-guided latent predictive pretraining for EEG decoding and assistive
+       target selection (the EEG-VID study); restated on the method page of the
+       documentation, method §6 and §7.
     """
 
     def __init__(
@@ -395,7 +401,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
 
 
 def calibrate(decoder: EEGVIDClassifier, X_cal, y_cal, *, warm_start: bool = True, **params):
-    """Adapt a fitted decoder to a new user with Stage 2 only (SPEC §8).
+    """Adapt a fitted decoder to a new user with Stage 2 only (method §8).
 
     Stage 1 is not re-run: the decoder's fitted pretrainer is reused as is,
     and, with ``warm_start``, Stage 2 starts from the decoder's fine-tuned

@@ -4,7 +4,7 @@ Everything runs offline on built-in simulated data: recording days
 ``0 .. n_days - 2`` train the decoders, the last day tests them (a cross-day
 split, harder than within-day). The demo prints window-level Top-1/Top-5
 and trial accuracy next to chance, then the candidate-constrained 4-object
-selection accuracy (SPEC §8) on simulated tabletop scenes, and writes a
+selection accuracy (method §8) on simulated tabletop scenes, and writes a
 JSON of the numbers and two figures.
 
 It prints one progress line per epoch (elapsed time and an estimate of the

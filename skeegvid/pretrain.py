@@ -1,4 +1,4 @@
-"""Stage 1: task-guided latent prediction as a scikit-learn transformer (SPEC §5, §7)."""
+"""Stage 1: task-guided latent prediction as a scikit-learn transformer (method §5, §7)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     intent Transformer summarises the last ``n_history`` latents into an
     intention vector ``c_t`` and weak class logits; a predictor forecasts
     the latent of the NEXT window, whose target comes from an EMA copy of
-    the encoder under stop-gradient (SPEC §5)::
+    the encoder under stop-gradient (method §5)::
 
         L = lambda_latent * MSE + lambda_cos * (1 - cos)
             + lambda_var * V + lambda_cov * R + lambda_cls * CE
@@ -71,7 +71,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     latent_dim : int, default=128
         Width ``d`` of the latent states.
     predictor : {"rope", "lstm", "gru", "transformer"}, default="rope"
-        The latent predictor (SPEC §5; the others are the ablation).
+        The latent predictor (method §5; the others are the ablation).
     lambda_latent, lambda_cos, lambda_cls : float, default=1.0, 0.1, 0.1
         Loss weights; ``lambda_cls=0`` is latent-only prediction and the only
         setting that accepts ``y=None``; ``lambda_latent=lambda_cos=0`` is
@@ -99,7 +99,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     ema_decay : float, default=0.995
         Decay of the EMA target encoder, updated after every optimiser step.
     lr, weight_decay : float, default=3e-4, 1e-4
-        AdamW settings (SPEC §10).
+        AdamW settings (method §10).
     batch_size : int, default=64
         Contexts per batch (a batch holds whole events, so this is converted
         to the nearest number of events).
@@ -158,7 +158,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     Notes
     -----
     ``transform`` returns, per trial, the mean over the trial's windows of
-    the decoder features ``u_t = [S_t, c_t, w_t]`` (SPEC §6), a vector of
+    the decoder features ``u_t = [S_t, c_t, w_t]`` (method §6), a vector of
     ``3 * latent_dim``; ``transform_windows`` returns them per window. So
     ``Pipeline([make_preprocessing(sfreq), TLPPretrainer(EEGNetv4),
     LogisticRegression()])`` is a linear-probe classifier.

@@ -1,4 +1,4 @@
-"""Trials, windows and contexts (SPEC §1–§2).
+"""Trials, windows and contexts (method §1–§2).
 
 A trial is one *event*: a stretch of EEG with one label. It is cut into
 non-overlapping windows, and each window gets a history of the ``n_history``

@@ -5,7 +5,7 @@ file per subject and session, ``B0{subject}0{session}{T|E}.mat``, with
 ``data`` (1000 samples x 3 channels x 120 trials, µV, 4 s from cue onset at
 250 Hz, band-passed 4–40 Hz) and ``label`` (1 = left hand, 2 = right hand).
 Sessions keep their competition codes (``"01T"`` ... ``"05E"``) so that the
-pooled cross-session protocol (SPEC §9: 01T, 02T, 03T -> 04E, 05E) can
+pooled cross-session protocol (method §9: 01T, 02T, 03T -> 04E, 05E) can
 select them by name.
 """
 

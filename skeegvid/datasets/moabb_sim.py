@@ -167,7 +167,7 @@ def make_moabb_paradigm(dataset, fmin: float | None = None, fmax: float | None =
     ``n_classes`` set from ``dataset.event_id`` (MOABB's ``"imagery"``
     paradigm is the generic N-class epoching paradigm). By default no
     band-pass filter is applied (``fmin = fmax = None``): skeegvid's own
-    preprocessing filters (SPEC §3), and the simulated gaze offsets live
+    preprocessing filters (method §3), and the simulated gaze offsets live
     below MOABB's default 8 Hz high-pass.
 
     Parameters

@@ -84,7 +84,7 @@ def read_muse_csv(
         data = df[channels].to_numpy(dtype=np.float64).T * 1e-6  # µV -> V
     except ValueError as err:
         raise ValueError(f"{path}: non-numeric EEG values ({err}).") from err
-    # Non-finite samples are kept: skeegvid's preprocessing repairs and counts them (SPEC §3).
+    # Non-finite samples are kept: skeegvid's preprocessing repairs and counts them (method §3).
     info = mne.create_info(channels, float(sfreq), "eeg")
     raw = mne.io.RawArray(data, info, verbose=False)
     if markers:

@@ -1,4 +1,4 @@
-"""Simulated tabletop scenes and target-selection sessions (SPEC §8).
+"""Simulated tabletop scenes and target-selection sessions (method §8).
 
 :func:`simulate_scene` draws a camera image of a plain table (a mild
 lighting gradient and sensor noise) with a few coloured discs and

@@ -1,4 +1,4 @@
-"""Planted-signal simulator of the VIG-48 visual-intention task (SPEC §1, §11).
+"""Planted-signal simulator of the VIG-48 visual-intention task (method §1, §11).
 
 The study's VIG-48 recordings are not public, so skeegvid ships a simulator
 with the same shape: a 4-channel Muse montage (AF7, AF8, TP9, TP10) at
@@ -17,7 +17,7 @@ it is for gaze-directed intention on frontal electrodes:
   the centre. Every 1-s window therefore holds one out-and-back step pair,
   time-locked to the window, whose signs and sizes encode the column and
   the row: the steps survive the study's 0.5–45 Hz band-pass and robust
-  clipping (SPEC §3), the sustained offset of the cue does not;
+  clipping (method §3), the sustained offset of the cue does not;
 * covert attention lateralises alpha on TP9/TP10: alpha grows over the side
   of the cued column and shrinks over the other (a power cue, invisible to
   window means).

@@ -12,7 +12,7 @@ band-pass runs on whole trials (no edge effects inside a trial), then
 (each carrying its trial's label) for fitting and prediction, and a trial's
 decision is the mean of its windows' log-probabilities (the same rule as
 ``EEGVIDClassifier(decision="trial")``). That is how the anchors are put next
-to the study's window-level numbers (SPEC §11).
+to the study's window-level numbers (method §11).
 """
 
 from __future__ import annotations

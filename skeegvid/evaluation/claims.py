@@ -8,7 +8,7 @@ Wilcoxon signed-rank p-value over the same pairs, and how many pairs are
 positive. A claim is **held** when the window-level interval lies above 0,
 **not held** otherwise (with "opposite" when it lies below 0).
 
-The claims (SPEC §11):
+The claims (method §11):
 
 - Stage 1 helps each backbone (Stage 1 vs the plain backbone, and vs the
   compute-matched plain backbone trained as many epochs as both stages);

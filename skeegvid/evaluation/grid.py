@@ -155,7 +155,7 @@ def make_estimator(
         **{"lr": lr2, **common, **stage2_params},
     )
     # No standardisation step here: fitted on every training trial, it would see
-    # the validation events that the estimator splits off inside fit (SPEC §2).
+    # the validation events that the estimator splits off inside fit (method §2).
     preprocessing = make_preprocessing(float(sfreq), standardize=False)
     return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
 

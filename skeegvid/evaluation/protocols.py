@@ -1,4 +1,4 @@
-"""The study's evaluation protocols (SPEC §9) on MOABB or array datasets.
+"""The study's evaluation protocols (method §9) on MOABB or array datasets.
 
 MOABB's own evaluations (``WithinSessionEvaluation``,
 ``CrossSessionEvaluation``, ``CrossSubjectEvaluation``) run skeegvid's
@@ -64,7 +64,7 @@ RESULT_COLUMNS = [
     "hit_max_epochs",
 ]
 
-#: Default seeds: the study's five fixed seeds (SPEC §10).
+#: Default seeds: the study's five fixed seeds (method §10).
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 
 
@@ -341,7 +341,7 @@ def pooled_cross_session(
 
 
 pooled_cross_session.__doc__ = (
-    """Pooled cross-session: one model on every subject's training sessions (SPEC §9).
+    """Pooled cross-session: one model on every subject's training sessions (method §9).
 
     Tested on every subject's evaluation sessions; one row with subject
     ``"all"`` per seed, then one row per subject from the same fitted model.
@@ -387,7 +387,7 @@ def within_subject(
 
 
 within_subject.__doc__ = (
-    """Within-subject cross-session: one model per subject (SPEC §9).
+    """Within-subject cross-session: one model per subject (method §9).
 
     Each subject's training sessions -> its evaluation sessions
     (:func:`~skeegvid.evaluation.data.split_sessions`); one row per subject and seed.
@@ -437,7 +437,7 @@ def leave_one_subject_out(
 
 
 leave_one_subject_out.__doc__ = (
-    """Leave-one-subject-out: all other subjects -> the held-out one (SPEC §9).
+    """Leave-one-subject-out: all other subjects -> the held-out one (method §9).
 
     Every session of the other subjects trains; every session of the
     held-out subject tests, and never reaches ``fit`` (so neither

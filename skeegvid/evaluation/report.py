@@ -1,4 +1,4 @@
-"""The benchmark report: ``report.md`` and ``gains.png`` from a results file (SPEC §11).
+"""The benchmark report: ``report.md`` and ``gains.png`` from a results file (method §11).
 
 :func:`make_report` reads ``results.csv`` (written by
 :func:`~skeegvid.evaluation.runner.run_benchmark`) and writes each number
@@ -172,10 +172,10 @@ def make_report(results_csv, out_dir=None) -> Path:
         "",
         f"Source: `{results_csv}` ({len(frame)} rows). Accuracies in %, mean ± sd over "
         "seeds (sample sd). *Window* = every 1-s window decided alone (the study's level, "
-        "SPEC §9); *trial* = the trial's windows' mean log-probability (skeegvid's addition; "
+        "method §9); *trial* = the trial's windows' mean log-probability (skeegvid's addition; "
         "`tsrl`/`csp` decide on the whole trial and have no window level, `tsrl-win`/"
         "`csp-win` are fitted on 1-s windows). "
-        "The study's numbers (SPEC §11) are window-level, from its own runs (patience 100, up "
+        "The study's numbers (method §11) are window-level, from its own runs (patience 100, up "
         "to 10,000 epochs on a GPU); budgets differ, so compare with care. Study values "
         "written `a (= b + g)` are derived from the study's plain-backbone number and its "
         "reported Stage 1 gain.",

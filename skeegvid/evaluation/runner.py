@@ -1,4 +1,4 @@
-"""The benchmark runner behind ``skeegvid benchmark``: the model grid and its runs (SPEC §9–§10).
+"""The benchmark runner behind ``skeegvid benchmark``: the model grid and its runs (method §9–§10).
 
 :func:`run_benchmark` runs the grid models x Stage 1 {yes, no} x seeds (x
 ``lambda_cls`` x predictor for the ablations) under one protocol, plus the
@@ -18,7 +18,7 @@ Stage 1 run's two stages together (same seed and fold; it runs after it and
 reads its epochs from the results file), with the best validation epoch
 restored, so that a Stage 1 gain cannot be just more training.
 
-Budgets (SPEC §10 is ``"paper"``):
+Budgets (method §10 is ``"paper"``):
 
 =========  ==========  ========  ===========  =============  =====================
 budget     max_epochs  patience  lr S1 / S2   default seeds  meant for

@@ -1,4 +1,4 @@
-"""The EEG-VID study's published numbers (SPEC §11), read from package data.
+"""The EEG-VID study's published numbers (method §11), read from package data.
 
 The numbers live in ``skeegvid/evaluation/study_results.json`` (window-level
 accuracies in %, and the Stage 1 gains in points), not in code; this module
@@ -38,12 +38,12 @@ def load_study_results() -> dict:
 
 _DATA = load_study_results()
 
-#: The study's pooled cross-session window accuracy (SPEC §11): (family, model, pretrain)
+#: The study's pooled cross-session window accuracy (method §11): (family, model, pretrain)
 #: -> (mean, sd) in %.
 STUDY_POOLED: dict[tuple[str, str, str], tuple[float, float]] = {
     (r["family"], r["model"], r["pretrain"]): (r["mean"], r["sd"]) for r in _DATA["pooled_accuracy"]
 }
-#: The study's pooled Stage 1 gains (window-level points, SPEC §11): (family, model) -> gain.
+#: The study's pooled Stage 1 gains (window-level points, method §11): (family, model) -> gain.
 STUDY_POOLED_GAIN: dict[tuple[str, str], float] = {
     (r["family"], r["model"]): r["gain"] for r in _DATA["pooled_gain"]
 }

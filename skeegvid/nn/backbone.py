@@ -1,4 +1,4 @@
-"""Any braindecode model as a Stage 1 backbone (SPEC §7, the "TLP-" variants).
+"""Any braindecode model as a Stage 1 backbone (method §7, the "TLP-" variants).
 
 * :func:`build_backbone` turns a name, a class or an instance (looked up by
   :func:`~skeegvid.nn.registry.resolve_backbone_class`) into a model sized for

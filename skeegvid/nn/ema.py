@@ -1,4 +1,4 @@
-"""The exponential-moving-average target network (SPEC §5, §7).
+"""The exponential-moving-average target network (method §5, §7).
 
 The Stage 1 target ``S_{t+1} = E_bar(x_{t+1})`` comes from an EMA copy of
 the encoder (or backbone), ``theta_bar <- decay * theta_bar + (1 - decay) *

@@ -1,4 +1,4 @@
-"""The EEG-VID window encoder ``E_theta`` (SPEC §4).
+"""The EEG-VID window encoder ``E_theta`` (method §4).
 
 One window ``x`` of shape ``(n_chans, n_times)`` is mapped to a latent state
 ``S_t`` of size ``latent_dim`` by fusing two branches:
@@ -35,7 +35,7 @@ __all__ = [
 #: Names of the six per-channel descriptors, in the order they are concatenated.
 DESCRIPTOR_NAMES = ("mean", "std", "rms", "mean_abs", "diff_std", "line_length")
 
-#: Band covered by the spectral bins when ``sfreq`` is known (the band-pass of SPEC §3).
+#: Band covered by the spectral bins when ``sfreq`` is known (the band-pass of method §3).
 SPECTRAL_BAND = (0.5, 45.0)
 
 _LOG_EPS = 1e-10
@@ -88,7 +88,7 @@ def _bin_matrix(n_times: int, n_bins: int, sfreq: float | None) -> torch.Tensor:
 def statistical_descriptors(
     x: torch.Tensor, sfreq: float | None = None, n_bins: int = 8
 ) -> dict[str, torch.Tensor]:
-    """Per-window statistical descriptors of the statistical branch (SPEC §4).
+    """Per-window statistical descriptors of the statistical branch (method §4).
 
     Everything is computed on the whole batch at once (no Python loop over
     windows). Standard deviations are population ones (``ddof=0``).
@@ -221,7 +221,7 @@ class AttentionPooling(nn.Module):
 class EEGVIDEncoder(EEGModuleMixin, nn.Module):
     """EEG-VID window encoder: temporal and statistical branches fused into ``S_t``.
 
-    Implements the encoder ``E_theta`` of the EEG-VID method (SPEC §4) as a
+    Implements the encoder ``E_theta`` of the EEG-VID method (method §4) as a
     braindecode model. :meth:`forward` returns class logits
     ``final_layer(S_t)``; :meth:`features` returns ``S_t``.
 
@@ -264,13 +264,19 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
 
     Fusion: ``q = [z_temp, z_stat, z_temp * z_stat, |z_temp - z_stat|]`` ->
     LayerNorm -> Linear -> GELU -> Dropout -> Linear -> ``S_t``.
+
+    References
+    ----------
+    .. [1] Task-guided latent predictive pretraining for EEG decoding and assistive
+       target selection (the EEG-VID study); restated on the method page of the
+       documentation, method §4.
     """
 
     #: This model exposes its latent state through :meth:`features`; the
     #: backbone adapter of :mod:`skeegvid.nn.backbone` relies on it.
     provides_latent = True
 
-    #: Kernel sizes of the parallel temporal convolutions (SPEC §4).
+    #: Kernel sizes of the parallel temporal convolutions (method §4).
     kernel_sizes = (3, 7, 11, 15)
 
     def __init__(
@@ -384,7 +390,7 @@ class EEGVIDEncoder(EEGModuleMixin, nn.Module):
         h = self.front(h)
         if self.pool > 1:
             # Pool before the residual blocks: they then run on n_times // pool
-            # steps, the dominant CPU cost otherwise (ours; SPEC §4 is silent).
+            # steps, the dominant CPU cost otherwise (ours; the study is silent).
             h = F.avg_pool1d(h, self.pool)
         h = self.res_blocks(h)
         h = h.transpose(1, 2)  # (batch, n_tokens, emb_dim)

@@ -3,7 +3,7 @@
 The EEG-VID stack keeps the study's two-layer intent Transformer and RoPE
 predictor. A braindecode backbone gets light heads, one layer each with a
 feed-forward width of ``latent_dim``: the study's "light auxiliary
-classifier" of the TLP variants (SPEC §7). EEGNet's body has about 1.15 k
+classifier" of the TLP variants (method §7). EEGNet's body has about 1.15 k
 parameters; the full heads have about 600 k and dominated Stage 1's time.
 """
 

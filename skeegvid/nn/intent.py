@@ -1,10 +1,10 @@
-"""The intent branch ``G_psi`` of Stage 1 (SPEC §5).
+"""The intent branch ``G_psi`` of Stage 1 (method §5).
 
 A small Transformer reads the K history latents plus one learnable summary
 token and returns the intention vector ``c_t`` (the summary token's output)
 and auxiliary class logits ``o_aux``.
 
-Attention mask *(ours where SPEC §5 is silent)*:
+Attention mask *(ours where the study is silent)*:
 
 - the summary token attends to every history token and to itself;
 - history token ``k`` attends causally to history tokens ``j <= k`` and never

@@ -1,4 +1,4 @@
-"""Loss terms of Stage 1 and Stage 2 (SPEC §5, §6).
+"""Loss terms of Stage 1 and Stage 2 (method §5, §6).
 
 Conventions *(ours, where the study writes ``||.||^2``)*: the squared error
 is ``F.mse_loss`` with ``reduction="mean"``, i.e. the mean over the batch of
@@ -143,7 +143,7 @@ def decorrelation_loss(latents: torch.Tensor) -> torch.Tensor:
 def coordinate_loss(
     logits: torch.Tensor, y: torch.Tensor, grid_shape: tuple[int, int]
 ) -> torch.Tensor:
-    """Grid coordinate regression ``L_coord`` (SPEC §6).
+    """Grid coordinate regression ``L_coord`` (method §6).
 
     With ``p = softmax(logits)`` over the ``N * M`` cells, ``row_hat = sum_i
     p_i (i // M)`` and ``col_hat = sum_i p_i (i % M)``; the loss is
@@ -193,7 +193,7 @@ def keep_loss(
     lambda_latent: float = 1.0,
     lambda_cos: float = 0.1,
 ) -> torch.Tensor:
-    """Stage 2 keep term ``L_keep = 1.0 * MSE + 0.1 * (1 - cos)`` on masked rows (SPEC §6).
+    """Stage 2 keep term ``L_keep = 1.0 * MSE + 0.1 * (1 - cos)`` on masked rows (method §6).
 
     Parameters
     ----------

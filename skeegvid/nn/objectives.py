@@ -1,4 +1,4 @@
-"""The Stage 1 and Stage 2 objectives as criterion modules (SPEC §5, §6).
+"""The Stage 1 and Stage 2 objectives as criterion modules (method §5, §6).
 
 A criterion takes the module's output dict and the labels and returns a
 dict: ``"loss"`` (what is optimised) and every term on its own, so that the
@@ -140,7 +140,7 @@ class Stage1Criterion(nn.Module):
 
 
 class Stage2Criterion(nn.Module):
-    """``lambda_ce * CE + lambda_coord * L_coord + lambda_keep * L_keep`` (SPEC §6).
+    """``lambda_ce * CE + lambda_coord * L_coord + lambda_keep * L_keep`` (method §6).
 
     Parameters
     ----------

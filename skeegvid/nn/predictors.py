@@ -1,4 +1,4 @@
-"""Latent predictors ``W_phi`` of Stage 1 (SPEC §5).
+"""Latent predictors ``W_phi`` of Stage 1 (method §5).
 
 Every predictor maps the K history latents and the intention vector to the
 predicted next latent and a dynamics vector, with the same signature::
@@ -146,7 +146,7 @@ class _RoPEBlock(nn.Module):
 
 
 class RoPEPredictor(nn.Module):
-    """The study's latent predictor: rotary-position attention blocks (SPEC §5).
+    """The study's latent predictor: rotary-position attention blocks (method §5).
 
     Tokens are ``[proj_c(c), proj(s_1), ..., proj(s_K)]`` at positions
     ``0 .. K``; a stack of causal RoPE attention + MLP blocks (pre-LayerNorm

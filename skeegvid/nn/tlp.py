@@ -1,4 +1,4 @@
-"""The Stage 1 stack and the Stage 2 heads over it (SPEC §5–§7).
+"""The Stage 1 stack and the Stage 2 heads over it (method §5–§7).
 
 ``TLPModule`` holds the online encoder (a backbone with its latent
 adaptation layer), its EMA target copy, the intent branch and the latent
@@ -8,10 +8,10 @@ target window once by the EMA encoder, and latents are gathered by index.
 
 Stage 2 wraps it:
 
-- ``TLPDecoder`` (the EEG-VID path, SPEC §6): a classifier on
+- ``TLPDecoder`` (the EEG-VID path, method §6): a classifier on
   ``u_t = [S_t, c_t, w_t]``, plus the Stage 1 prediction kept for the keep
   loss (training only: inference needs only the history).
-- ``WindowClassifier`` (the "TLP-" variants, SPEC §7): a backbone under its
+- ``WindowClassifier`` (the "TLP-" variants, method §7): a backbone under its
   original classifier head, deciding per window.
 """
 
@@ -34,7 +34,7 @@ def _encode(encoder: nn.Module, windows: torch.Tensor, index: torch.Tensor) -> t
 
 
 class TLPModule(nn.Module):
-    """Task-guided latent prediction over one encoder (SPEC §5, §7).
+    """Task-guided latent prediction over one encoder (method §5, §7).
 
     Parameters
     ----------
@@ -131,12 +131,12 @@ class TLPModule(nn.Module):
 
     @staticmethod
     def features(out: dict) -> torch.Tensor:
-        """Decoder input ``u_t = [S_t, c_t, w_t]`` (SPEC §6)."""
+        """Decoder input ``u_t = [S_t, c_t, w_t]`` (method §6)."""
         return torch.cat([out["s_current"], out["c"], out["w"]], dim=1)
 
 
 class TLPDecoder(nn.Module):
-    """EEG-VID Stage 2: classifier on ``[S_t, c_t, w_t]`` (SPEC §6).
+    """EEG-VID Stage 2: classifier on ``[S_t, c_t, w_t]`` (method §6).
 
     Parameters
     ----------
@@ -186,7 +186,7 @@ class TLPDecoder(nn.Module):
 
 
 class WindowClassifier(nn.Module):
-    """A backbone deciding per window (the plain and "TLP-" backbones, SPEC §7).
+    """A backbone deciding per window (the plain and "TLP-" backbones, method §7).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The study's preprocessing (SPEC §3) made causal, with state carried across chunks.
+"""The study's preprocessing (method §3) made causal, with state carried across chunks.
 
 Offline, :func:`skeegvid.preprocessing.make_preprocessing` sees whole trials:
 it interpolates non-finite values, clips each trial with its own robust
@@ -36,7 +36,7 @@ from scipy.signal import sosfilt, sosfilt_zi
 
 __all__ = ["CausalPreprocessor", "make_causal"]
 
-# The robust scale of RobustClipper (SPEC §3, step 2).
+# The robust scale of RobustClipper (method §3, step 2).
 _MAD_TO_STD = 1.4826
 _MEANAD_TO_STD = 1.2533
 

@@ -1,12 +1,12 @@
 """Window-by-window inference of a fitted estimator, with an incremental encoder cache.
 
 Offline, each call of ``predict_proba`` on a trial of T windows encodes all T
-windows and builds the K-window history of each (SPEC §2). Online, windows
+windows and builds the K-window history of each (method §2). Online, windows
 arrive one at a time and every history overlaps the previous one in K - 1
 windows, so :class:`IncrementalModel` encodes each new window ONCE, keeps the
 latents of the last K - 1 windows (:class:`LatentCache`), and runs only the
 intent branch, the predictor and the classifier on the cached ``(K, d)``
-history (SPEC §5–§6). The first window of a segment (a trial, or the start of
+history (method §5–§6). The first window of a segment (a trial, or the start of
 the stream) is left-padded with itself, exactly as offline.
 
 Backbones deciding per window (EEGNet, ... and their "TLP-" variants) need no
@@ -89,7 +89,7 @@ class LatentCache:
         """``(prev (1, K - 1, d), first (1, 1, 1))`` for the next window's history.
 
         ``first`` is 1 for the first window of a segment, whose history is
-        the window itself repeated (left padding, SPEC §2).
+        the window itself repeated (left padding, method §2).
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""The study's fixed preprocessing pipeline as scikit-learn transformers (SPEC §3).
+"""The study's fixed preprocessing pipeline as scikit-learn transformers (method §3).
 
 Each transformer does ONE step:
 

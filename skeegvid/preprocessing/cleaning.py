@@ -1,4 +1,4 @@
-"""Steps 1 and 2 of the study's preprocessing (SPEC §3): non-finite values and outliers.
+"""Steps 1 and 2 of the study's preprocessing (method §3): non-finite values and outliers.
 
 Both steps work on each trial and channel on its own, so nothing leaks between
 trials and ``fit`` learns nothing. Both can hand :class:`mne.Epochs` on as
@@ -51,7 +51,7 @@ def _repair_rows(x: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 class NonFiniteRepair(_TrialTransformer):
-    """Repair NaN and ±inf values and count them (SPEC §3, step 1).
+    """Repair NaN and ±inf values and count them (method §3, step 1).
 
     Per trial and channel, each non-finite sample is replaced by linear
     interpolation over time between its nearest finite neighbours; leading and
@@ -189,7 +189,7 @@ def _robust_clip(x: np.ndarray, z: float) -> np.ndarray:
 
 
 class RobustClipper(_TrialTransformer):
-    """Clip outliers at a robust z-score, per trial and channel (SPEC §3, step 2).
+    """Clip outliers at a robust z-score, per trial and channel (method §3, step 2).
 
     Each channel of each trial is clipped to ``median ± z * 1.4826 * MAD`` of
     its own samples (MAD: median absolute deviation from the median; 1.4826

@@ -1,4 +1,4 @@
-"""Steps 3 and 4 of the study's preprocessing (SPEC §3): band-pass and smoothing.
+"""Steps 3 and 4 of the study's preprocessing (method §3): band-pass and smoothing.
 
 Both are zero-phase filters along time. The band-pass is the step that consumes
 :class:`mne.Epochs` (it reads their sampling frequency); its output and
@@ -28,7 +28,7 @@ class ShortTrialWarning(UserWarning):
 
 
 class BandPassFilter(_TrialTransformer):
-    """Zero-phase Butterworth band-pass along time (SPEC §3, step 3).
+    """Zero-phase Butterworth band-pass along time (method §3, step 3).
 
     The filter is designed with ``scipy.signal.butter(order, [l_freq, h_freq],
     btype="bandpass", fs=sfreq, output="sos")`` and applied forward and
@@ -41,7 +41,7 @@ class BandPassFilter(_TrialTransformer):
     order`` poles (``order`` per edge). Filtering forward and backward squares
     the magnitude response: the phase is exactly zero, the roll-off per edge
     is that of a ``2 * order``-th order filter (48 dB/octave for order 4),
-    and the gain at ``l_freq`` and ``h_freq`` is -6 dB instead of -3 dB. SPEC
+    and the gain at ``l_freq`` and ``h_freq`` is -6 dB instead of -3 dB. Method
     §3's "4th-order Butterworth, zero-phase" is read as ``order=4`` in this
     convention.
 
@@ -218,7 +218,7 @@ class BandPassFilter(_TrialTransformer):
 
 
 class Smoother(_TrialTransformer):
-    """Light zero-phase moving-average smoothing along time (SPEC §3, step 4).
+    """Light zero-phase moving-average smoothing along time (method §3, step 4).
 
     A centred boxcar of ``kernel_size`` samples
     (:func:`scipy.ndimage.uniform_filter1d`); the kernel is symmetric, so the

@@ -1,4 +1,4 @@
-"""The study's fixed preprocessing (SPEC §3) as one scikit-learn Pipeline."""
+"""The study's fixed preprocessing (method §3) as one scikit-learn Pipeline."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def make_preprocessing(
     smoothing: int | None = 3,
     standardize: bool = True,
 ) -> Pipeline:
-    """The study's fixed preprocessing (SPEC §3) as a scikit-learn Pipeline.
+    """The study's fixed preprocessing (method §3) as a scikit-learn Pipeline.
 
     Steps: ``"repair"`` (:class:`NonFiniteRepair`), ``"clip"``
     (:class:`RobustClipper`), ``"bandpass"`` (:class:`BandPassFilter`),
@@ -57,6 +57,12 @@ def make_preprocessing(
     sklearn.pipeline.Pipeline
         Unfitted; it clones and pickles. Output: a 3-D float64 array (a list
         of 2-D arrays for ragged input).
+
+    References
+    ----------
+    .. [1] Task-guided latent predictive pretraining for EEG decoding and assistive
+       target selection (the EEG-VID study); restated on the method page of the
+       documentation, method §3.
 
     Examples
     --------

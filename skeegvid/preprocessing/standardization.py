@@ -1,4 +1,4 @@
-"""Step 5 of the study's preprocessing (SPEC §3): per-channel standardisation.
+"""Step 5 of the study's preprocessing (method §3): per-channel standardisation.
 
 The only step that learns from its training data: the statistics come from the
 trials given to ``fit`` and are applied unchanged to validation and test data.
@@ -21,7 +21,7 @@ class ChannelStandardizer(_TrialTransformer):
     ``fit`` computes each channel's mean and standard deviation over all trials
     and samples (ragged trials weigh by their length); ``transform`` applies
     ``(x - mean_) / scale_`` unchanged, so validation and test data never feed
-    the statistics (SPEC §2).
+    the statistics (method §2).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Candidate-constrained target selection (SPEC §8).
+"""Candidate-constrained target selection (method §8).
 
 A scene image is divided into the decoder's ``(N, M)`` grid; each segmented
 object is assigned to the cell that holds most of its mask's pixels

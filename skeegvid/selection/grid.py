@@ -1,4 +1,4 @@
-"""Pixels to grid cells: the map shared by the decoder's labels and the scene images (SPEC §8).
+"""Pixels to grid cells: the map shared by the decoder's labels and the scene images (method §8).
 
 A scene image of ``H x W`` pixels is divided into the decoder's ``(N, M)``
 grid, cells numbered row-major (cell ``i`` is row ``i // M``, column
@@ -46,7 +46,7 @@ def cell_index_map(image_shape: tuple[int, int], grid_shape=(6, 8)) -> np.ndarra
 
 
 def masks_to_cells(masks, grid_shape=(6, 8), image_shape: tuple[int, int] | None = None):
-    """Assign each object mask to the grid cell holding most of its pixels (SPEC §8).
+    """Assign each object mask to the grid cell holding most of its pixels (method §8).
 
     Parameters
     ----------

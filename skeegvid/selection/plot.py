@@ -1,4 +1,4 @@
-"""Figure of one candidate-constrained selection (SPEC §8).
+"""Figure of one candidate-constrained selection (method §8).
 
 Built on :class:`matplotlib.figure.Figure` directly (no pyplot), so it works
 with the Agg backend, in scripts and on headless machines.

@@ -1,4 +1,4 @@
-"""Object segmenters that propose candidate targets in a scene image (SPEC §8).
+"""Object segmenters that propose candidate targets in a scene image (method §8).
 
 A segmenter has one method, ``segment(image) -> masks``: an RGB image
 ``(H, W, 3)`` (uint8, or float in ``[0, 1]``) goes in, a boolean stack

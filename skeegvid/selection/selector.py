@@ -1,4 +1,4 @@
-"""Candidate-constrained target selection (SPEC §8).
+"""Candidate-constrained target selection (method §8).
 
 A scene image is divided into the decoder's ``(N, M)`` grid; each segmented
 object is assigned to the cell that holds most of its mask's pixels
@@ -44,7 +44,7 @@ def _safe_log(proba) -> np.ndarray:
 
 
 class CandidateSelector(BaseEstimator):
-    """Choose the target among candidate objects with an EEG decoder (SPEC §8).
+    """Choose the target among candidate objects with an EEG decoder (method §8).
 
     The decoder scores every grid cell; the selector restricts those scores
     to the cells of the candidate objects and picks the best candidate:
@@ -93,7 +93,7 @@ class CandidateSelector(BaseEstimator):
     has length 3 and its dtype is not bool; otherwise as a mask stack.
     Two candidates in the same cell get the same score; the choice is then
     the lower index ``j``, and scoring counts a trial (window) correct when
-    the chosen candidate's cell is the true object's cell, which is SPEC §8's
+    the chosen candidate's cell is the true object's cell, which is method §8's
     "the true object's cell has the top score among the candidates".
 
     Examples
@@ -390,7 +390,7 @@ class CandidateSelector(BaseEstimator):
         return float(np.mean(hits))
 
     def score_windows(self, X, y_object, candidates) -> float:
-        """Window-level selection accuracy, the endpoint of SPEC §8.
+        """Window-level selection accuracy, the endpoint of method §8.
 
         Windows whose true object's cell has the top score among the
         candidates, divided by all windows. ``y_object`` is per trial
