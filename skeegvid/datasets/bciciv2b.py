@@ -5,7 +5,7 @@ file per subject and session, ``B0{subject}0{session}{T|E}.mat``, with
 ``data`` (1000 samples x 3 channels x 120 trials, µV, 4 s from cue onset at
 250 Hz, band-passed 4–40 Hz) and ``label`` (1 = left hand, 2 = right hand).
 Sessions keep their competition codes (``"01T"`` ... ``"05E"``) so that the
-pooled cross-session protocol (SPEC §9: 01T, 02T, 03T -> 04E, 05E) can
+pooled cross-session protocol (method §9: 01T, 02T, 03T -> 04E, 05E) can
 select them by name.
 """
 
@@ -54,6 +54,20 @@ def _check_selection(subjects, sessions) -> tuple[list[int], list[str]]:
 
 def bciciv2b_file(subject: int, session: str, path: str | os.PathLike | None = None) -> Path:
     """Path of one session file, e.g. ``B0104E.mat`` for subject 1, session ``"04E"``.
+
+    Parameters
+    ----------
+    subject : int
+        1 to 9.
+    session : str
+        One of ``"01T", "02T", "03T", "04E", "05E"``.
+    path : path-like, optional
+        The ``bciciv2b`` folder or the data folder that holds it (default:
+        :func:`skeegvid.config.data_dir`).
+
+    Returns
+    -------
+    pathlib.Path
 
     Raises
     ------
@@ -220,5 +234,18 @@ class BCIIV2bLocal(BaseDataset):
         return sessions
 
     def data_path(self, subject, path=None, force_update=False, update_path=None, verbose=None):
-        """Local files of ``subject`` (nothing is downloaded)."""
+        """Local files of ``subject`` (nothing is downloaded).
+
+        Parameters
+        ----------
+        subject : int
+            The subject.
+        path, force_update, update_path, verbose
+            MOABB's arguments; nothing is downloaded.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The subject's five session files.
+        """
         return [bciciv2b_file(subject, s, path or self.path) for s in BCIIV2B_SESSIONS]

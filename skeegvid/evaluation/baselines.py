@@ -12,7 +12,7 @@ band-pass runs on whole trials (no edge effects inside a trial), then
 (each carrying its trial's label) for fitting and prediction, and a trial's
 decision is the mean of its windows' log-probabilities (the same rule as
 ``EEGVIDClassifier(decision="trial")``). That is how the anchors are put next
-to the study's window-level numbers (SPEC §11).
+to the study's window-level numbers (method §11).
 """
 
 from __future__ import annotations
@@ -67,6 +67,13 @@ class WindowedClassifier(WindowDecisionMixin, ClassifierMixin, BaseEstimator):
     def fit(self, X, y):
         """Fit on every window of every trial.
 
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials.
+        y : array-like of shape (n_trials,)
+            Labels; every window carries its trial's.
+
         Returns
         -------
         self
@@ -89,6 +96,11 @@ class WindowedClassifier(WindowDecisionMixin, ClassifierMixin, BaseEstimator):
 
     def window_trial_index(self, X) -> np.ndarray:
         """Trial index of each window of :meth:`predict_windows`.
+
+        Parameters
+        ----------
+        X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials, as in ``fit``.
 
         Returns
         -------

@@ -1,12 +1,12 @@
 """Window-by-window inference of a fitted estimator, with an incremental encoder cache.
 
 Offline, each call of ``predict_proba`` on a trial of T windows encodes all T
-windows and builds the K-window history of each (SPEC §2). Online, windows
+windows and builds the K-window history of each (method §2). Online, windows
 arrive one at a time and every history overlaps the previous one in K - 1
 windows, so :class:`IncrementalModel` encodes each new window ONCE, keeps the
 latents of the last K - 1 windows (:class:`LatentCache`), and runs only the
 intent branch, the predictor and the classifier on the cached ``(K, d)``
-history (SPEC §5–§6). The first window of a segment (a trial, or the start of
+history (method §5–§6). The first window of a segment (a trial, or the start of
 the stream) is left-padded with itself, exactly as offline.
 
 Backbones deciding per window (EEGNet, ... and their "TLP-" variants) need no
@@ -89,14 +89,29 @@ class LatentCache:
         """``(prev (1, K - 1, d), first (1, 1, 1))`` for the next window's history.
 
         ``first`` is 1 for the first window of a segment, whose history is
-        the window itself repeated (left padding, SPEC §2).
+        the window itself repeated (left padding, method §2).
+
+        Parameters
+        ----------
+        latent_dim : int
+            ``d``, for the zeros of an empty cache.
+
+        Returns
+        -------
+        prev : tensor of shape (1, K - 1, d)
+        first : tensor of shape (1, 1, 1)
         """
         if self._fresh:
             return torch.zeros(1, self.n_history - 1, latent_dim), torch.ones(1, 1, 1)
         return torch.stack(tuple(self._latents))[None], torch.zeros(1, 1, 1)
 
     def push(self, latent: torch.Tensor) -> None:
-        """Remember the latent ``(d,)`` of the window just encoded."""
+        """Remember the latent ``(d,)`` of the window just encoded.
+
+        Parameters
+        ----------
+        latent : tensor of shape (d,)
+        """
         if self._fresh:
             self._latents.extend([latent] * (self._latents.maxlen or 0))
             self._fresh = False
@@ -206,7 +221,17 @@ class IncrementalModel:
         self._windows.clear()
 
     def prepare(self, window: np.ndarray) -> np.ndarray:
-        """The window as the network sees it: float32, the estimator's input scaling."""
+        """The window as the network sees it: float32, the estimator's input scaling.
+
+        Parameters
+        ----------
+        window : ndarray of shape (n_chans, window_size)
+            One preprocessed window.
+
+        Returns
+        -------
+        ndarray of shape (1, n_chans, window_size), float32
+        """
         w = np.asarray(window, dtype=np.float32)[None]  # validated trials are float32
         return w if self._scaling is None else self._scaling.apply(w)
 
