@@ -8,10 +8,10 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
+from ._params import check_pretrainer_params
 from .labels import UNLABELED, encode_partial_labels
 from .nn.heads import HEADS, head_kwargs
 from .nn.objectives import STAGE1_TERMS, UNLABELED_TERMS
-from .scaling import check_scaling
 from .validation import to_windows
 
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
@@ -247,6 +247,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     def build_module(self, n_outputs: int | None):
         """Build the (unfitted) Stage 1 stack for the data seen in ``fit``.
 
+        Parameters
+        ----------
+        n_outputs : int or None
+            Classes of the weak guidance head (None: no labels, no head).
+
         Returns
         -------
         TLPModule
@@ -389,25 +394,15 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         return self.build_module(self.n_outputs_)
 
     def _check_params(self):
-        check_scaling(self.scaling)
-        if int(self.n_history) < 1:
-            raise ValueError(f"n_history must be >= 1, got {self.n_history}.")
-        if not 0 <= float(self.ema_decay) <= 1:
-            raise ValueError(f"ema_decay must be in [0, 1], got {self.ema_decay}.")
-        for name in ("lambda_latent", "lambda_cos", "lambda_cls", "lambda_var", "lambda_cov"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
-        for name, allowed in [
-            ("target_norm", ("layer", None)),
-            ("selection", SELECTIONS),
-            ("heads", HEADS),
-        ]:
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}.")
+        check_pretrainer_params(self, selections=SELECTIONS, heads=HEADS)
 
     # -- transform ---------------------------------------------------------------
     def transform_windows(self, X) -> np.ndarray:
         """Decoder features ``[S_t, c_t, w_t]`` of every window.
+
+        Parameters
+        ----------
+        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
 
         Returns
         -------
@@ -422,6 +417,10 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
 
     def transform(self, X) -> np.ndarray:
         """Per-trial features: the mean over its windows of ``[S_t, c_t, w_t]``.
+
+        Parameters
+        ----------
+        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
 
         Returns
         -------

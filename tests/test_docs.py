@@ -22,6 +22,7 @@ API = ROOT / "docs" / "api.rst"
 #: Packages and modules whose ``__all__`` is the public API.
 PUBLIC = [
     "skeegvid",
+    "skeegvid.labels",
     "skeegvid.preprocessing",
     "skeegvid.selection",
     "skeegvid.datasets",
@@ -137,12 +138,6 @@ def _api_objects():
 #: The summary line of each says what it takes and gives.
 _AT_LINE_LIMIT = "module at the 450-line limit"
 _KNOWN_GAPS = {
-    "skeegvid.evaluation.protocols.pooled_cross_session": _AT_LINE_LIMIT,
-    "skeegvid.evaluation.protocols.within_subject": _AT_LINE_LIMIT,
-    "skeegvid.evaluation.protocols.leave_one_subject_out": _AT_LINE_LIMIT,
-    "skeegvid.pretrain.TLPPretrainer.build_module": _AT_LINE_LIMIT,
-    "skeegvid.pretrain.TLPPretrainer.transform": _AT_LINE_LIMIT,
-    "skeegvid.pretrain.TLPPretrainer.transform_windows": _AT_LINE_LIMIT,
     "skeegvid.nn.encoder.EEGVIDEncoder.temporal_tokens": _AT_LINE_LIMIT,
     "skeegvid.nn.encoder.EEGVIDEncoder.attention_weights": _AT_LINE_LIMIT,
     "skeegvid.nn.encoder.EEGVIDEncoder.temporal_embedding": _AT_LINE_LIMIT,

@@ -42,6 +42,15 @@ CASES = {
         "best: {'tlppretrainer__lambda_cls'",
         "held-out day accuracy of the refitted best",
     ],
+    "pretraining/plot_semi_supervised.py": [
+        "training cues,",
+        "labelled (25%)",
+        "decoder         seed   window    trial",
+        "plain              0",
+        "TLP semi           0",
+        "TLP + test EEG     0",
+        "TLP semi - plain: window",
+    ],
     "pretraining/plot_tlp_vs_plain_2b.py": [
         "No data folder found",
         "BCI IV-2b is not on this machine: nothing to run, stopping.",

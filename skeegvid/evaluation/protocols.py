@@ -154,7 +154,7 @@ _DOC_PARAMS = """
         Fits run in parallel with joblib (any joblib backend, e.g. dask).
     verbose : bool, default=True
         One line per fit on stderr.
-    stage1_data : {"train", "train+test"}, default="train"
+{extra}    stage1_data : {{"train", "train+test"}}, default="train"
         ``"train+test"``: the test trials' EEG joins the fit without labels
         (transductive Stage 1; only Stage 1 learns from it). Normalisation,
         the validation split and checkpoint selection still come from the
@@ -163,14 +163,21 @@ _DOC_PARAMS = """
         ``stage1_data``), never the study's.
     label_fraction : float, default=1.0
         Fraction of the training trials that keep their label, drawn per
-        subject from the seed (never from the labels); the rest join the fit unlabelled
-        (see :mod:`skeegvid.evaluation.semisupervised`).
+        subject from the seed (never from the labels); the rest join the fit
+        unlabelled (see :mod:`skeegvid.evaluation.semisupervised`).
 
     Returns
     -------
     DataFrame
         Columns :data:`RESULT_COLUMNS`; accuracies are fractions; window
         accuracy is NaN for estimators without window-level predictions.
+"""
+_TRAIN_SESSIONS = """    train_sessions : list of str, optional
+        The training sessions' names (default: the rule of
+        :func:`~skeegvid.evaluation.data.split_sessions`).
+"""
+_HELD_OUT = """    held_out : list of int, optional
+        The subjects held out in turn (default: every subject).
 """
 
 
@@ -209,16 +216,15 @@ def pooled_cross_session(
     )
 
 
-pooled_cross_session.__doc__ = (
-    """Pooled cross-session: one model on every subject's training sessions (method §9).
+_POOLED_CROSS_SESSION_DOC = """Pooled cross-session: one model on every subject's training sessions.
 
-    Tested on every subject's evaluation sessions; one row with subject
+    The study's pooled protocol (method §9), tested on every subject's
+    evaluation sessions; one row with subject
     ``"all"`` per seed, then one row per subject from the same fitted model.
     Sessions are split by :func:`~skeegvid.evaluation.data.split_sessions` (``train_sessions``
     overrides it).
 """
-    + _DOC_PARAMS
-)
+pooled_cross_session.__doc__ = _POOLED_CROSS_SESSION_DOC + _DOC_PARAMS.format(extra=_TRAIN_SESSIONS)
 
 
 def within_subject(
@@ -259,14 +265,12 @@ def within_subject(
     )
 
 
-within_subject.__doc__ = (
-    """Within-subject cross-session: one model per subject (method §9).
+_WITHIN_SUBJECT_DOC = """Within-subject cross-session: one model per subject (method §9).
 
     Each subject's training sessions -> its evaluation sessions
     (:func:`~skeegvid.evaluation.data.split_sessions`); one row per subject and seed.
 """
-    + _DOC_PARAMS
-)
+within_subject.__doc__ = _WITHIN_SUBJECT_DOC + _DOC_PARAMS.format(extra=_TRAIN_SESSIONS)
 
 
 def leave_one_subject_out(
@@ -313,15 +317,14 @@ def leave_one_subject_out(
     )
 
 
-leave_one_subject_out.__doc__ = (
-    """Leave-one-subject-out: all other subjects -> the held-out one (method §9).
+_LEAVE_ONE_SUBJECT_OUT_DOC = """Leave-one-subject-out: all other subjects -> the held-out one.
 
-    Every session of the other subjects trains; every session of the
-    held-out subject tests, and never reaches ``fit`` (so neither
-    normalisation nor early stopping nor model selection sees it). One row
+    The study's cross-subject protocol (method §9). Every session of the
+    other subjects trains; every session of the held-out subject tests, and
+    never reaches ``fit`` (so neither normalisation nor early stopping nor
+    model selection sees it) unless ``stage1_data="train+test"``. One row
     per held-out subject and seed; ``held_out`` restricts which subjects are
     held out in turn (the training pool stays every other subject in
     ``subjects``).
 """
-    + _DOC_PARAMS
-)
+leave_one_subject_out.__doc__ = _LEAVE_ONE_SUBJECT_OUT_DOC + _DOC_PARAMS.format(extra=_HELD_OUT)

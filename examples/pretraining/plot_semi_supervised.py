@@ -24,7 +24,7 @@ with ``skeegvid benchmark --label-fraction 0.25 --stage1-data train,train+test``
 
 # %%
 # Sizes: ``SKEEGVID_EXAMPLE_SIZE=tiny`` is a smoke test (numbers meaningless),
-# ``default`` runs in about 2 min on 2 CPU cores, ``large`` is meant for a GPU.
+# ``default`` runs in about a minute on 2 CPU cores, ``full`` is meant for a GPU.
 from __future__ import annotations
 
 import os
@@ -36,7 +36,7 @@ import numpy as np
 SIZES = {
     "tiny": dict(n_trials_per_day=24, max_epochs=2, seeds=(0,)),
     "default": dict(n_trials_per_day=96, max_epochs=20, seeds=(0,)),
-    "large": dict(n_trials_per_day=192, max_epochs=100, seeds=(0, 1, 2)),
+    "full": dict(n_trials_per_day=192, max_epochs=100, seeds=(0, 1, 2)),
 }
 SIZE = os.environ.get("SKEEGVID_EXAMPLE_SIZE", "default")
 if SIZE not in SIZES:
@@ -44,13 +44,13 @@ if SIZE not in SIZES:
 LABEL_FRACTION = 0.25
 start = time.perf_counter()
 
-import torch  # noqa: E402
+import torch
 
 torch.set_num_threads(int(os.environ.get("SKEEGVID_THREADS", "1")))
 
-from skeegvid import EEGVIDClassifier, make_preprocessing  # noqa: E402
-from skeegvid.datasets import simulate_vig48  # noqa: E402
-from skeegvid.labels import UNLABELED  # noqa: E402
+from skeegvid import EEGVIDClassifier, make_preprocessing
+from skeegvid.datasets import simulate_vig48
+from skeegvid.labels import UNLABELED
 
 # %%
 # Simulate three days and hide three quarters of the training labels
@@ -124,7 +124,7 @@ for seed in size["seeds"]:
 # %%
 # Compare
 # -------
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 means = {name: np.mean(rows, axis=0) for name, rows in scores.items()}
 fig, ax = plt.subplots(figsize=(5.5, 3.2))
@@ -137,8 +137,6 @@ ax.set_ylabel("test-day accuracy (%)")
 ax.set_title(f"{LABEL_FRACTION:.0%} of the training cues labelled")
 ax.legend(fontsize=8)
 fig.tight_layout()
-if not os.environ.get("SKEEGVID_NO_SHOW"):
-    plt.show()
 
 for name in ("TLP semi", "TLP + test EEG"):
     diff = 100 * (means[name] - means["plain"])
