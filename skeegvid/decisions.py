@@ -214,16 +214,10 @@ class WindowDecisionMixin:
 
         Parameters
         ----------
-        X : trials
-        y : array-like of shape (n_trials,)
-        sample_weight : array-like of shape (n_trials,), optional
-
-        Parameters
-        ----------
         X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
             Trials, as in ``fit``.
         y : array-like of shape (n_trials,)
-            True labels.
+            True labels; ``-1`` (or ``None``) marks a trial left out.
         sample_weight : array-like of shape (n_trials,), optional
             Weights of the trials.
 
