@@ -175,13 +175,11 @@ def plot_label_scarcity(frame: pd.DataFrame, path) -> Path | None:
     rows = frame[frame["subject"] == "all"]
     if rows.empty or rows["label_fraction"].nunique() < 2:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend stays as it is
 
     models = list(dict.fromkeys(rows["model"]))
-    fig, axes = plt.subplots(1, len(models), figsize=(4.2 * len(models), 3.4), squeeze=False)
+    fig = Figure(figsize=(4.2 * len(models), 3.4))
+    axes = fig.subplots(1, len(models), squeeze=False)
     for ax, model in zip(axes[0], models, strict=True):
         for arm, data, label in [
             ("no", "train", "plain (labelled part)"),
@@ -212,5 +210,4 @@ def plot_label_scarcity(frame: pd.DataFrame, path) -> Path | None:
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
