@@ -86,8 +86,9 @@ def encode_partial_labels(
         labeled = np.asarray(labeled.tolist())  # back to the labels' own dtype
     n_classes = len(np.unique(labeled))
     if n_classes < min_classes:
+        among = " among its labelled trials" if unlabeled.any() else ""
         raise ValueError(
-            f"The labelled trials have {n_classes} class(es); at least {min_classes} needed."
+            f"y has {n_classes} class(es){among}; a classifier needs at least {min_classes}."
         )
     encoder = LabelEncoder().fit(labeled)
     y_enc[~unlabeled] = encoder.transform(labeled)

@@ -58,7 +58,7 @@ def test_encoding_never_keeps_the_marker_and_restores_the_dtype():
     assert classes.tolist() == [1]  # -1 in an object array is the marker too ...
     classes, _ = encode_partial_labels(np.array(["-1", "1"]), 2)
     assert classes.tolist() == ["-1", "1"]  # ... but a string "-1" is a label
-    with pytest.raises(ValueError, match="at least 2"):
+    with pytest.raises(ValueError, match="among its labelled trials"):
         encode_partial_labels(np.array([0, -1, 0]), 3, min_classes=2)
 
 

@@ -141,6 +141,7 @@ def _summary_lines(summary: dict) -> list[str]:
 
 def run_online_cli(args: argparse.Namespace) -> int:
     """Run the ``online`` sub-command; returns the exit code (2 on a clear input error)."""
+    from .._runtime import TorchThreads
     from .source import ChannelMismatchError
 
     show, accuracy = _printer(args.quiet)
@@ -155,7 +156,8 @@ def run_online_cli(args: argparse.Namespace) -> int:
         picks=None if args.picks is None else [c.strip() for c in args.picks.split(",")],
     )
     try:
-        with warnings.catch_warnings():
+        # The decoder sets torch's threads; give the caller's setting back afterwards.
+        with warnings.catch_warnings(), TorchThreads(None):
             _show_online_warnings()
             summary = _replay(args, params, show) if args.replay else _live(args, params, show)
     except (ChannelMismatchError, ValueError, RuntimeError, FileNotFoundError, TypeError) as err:
