@@ -138,10 +138,6 @@ def _api_objects():
 #: The summary line of each says what it takes and gives.
 _AT_LINE_LIMIT = "module at the 450-line limit"
 _KNOWN_GAPS = {
-    "skeegvid.nn.encoder.EEGVIDEncoder.temporal_tokens": _AT_LINE_LIMIT,
-    "skeegvid.nn.encoder.EEGVIDEncoder.attention_weights": _AT_LINE_LIMIT,
-    "skeegvid.nn.encoder.EEGVIDEncoder.temporal_embedding": _AT_LINE_LIMIT,
-    "skeegvid.nn.encoder.EEGVIDEncoder.statistical_embedding": _AT_LINE_LIMIT,
     "skeegvid.online.decoder.OnlineDecoder.run": _AT_LINE_LIMIT,
     "skeegvid.online.decoder.OnlineDecoder.flush": _AT_LINE_LIMIT,
     "skeegvid.online.decoder.OnlineDecoder.recorded": _AT_LINE_LIMIT,
