@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 from sklearn.base import clone
 
+from ..labels import unlabeled_mask
 from .data import _subset
 from .semisupervised import fit_set
 
@@ -164,7 +165,7 @@ def _fit_and_score(
     trial_ok = trial_pred == y_test
     win_ok = win_pred == y_test[win_index] if win_pred is not None else None
     n_train_windows = _n_windows(est, X_train)
-    n_labeled = int(len(y_fit) - np.sum(pd.isna(y_fit))) if y_fit.dtype == object else len(y_fit)
+    n_labeled = int(np.sum(~unlabeled_mask(y_fit)))  # the estimators' own marker rule
     training = _training_record(est)
     subjects_test = meta["subject"].to_numpy()[test]
 
