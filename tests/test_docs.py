@@ -133,16 +133,8 @@ def _api_objects():
                     yield f"{path}.{mname}", func, "method"
 
 
-#: Known gaps, each with its reason: these modules are at the 450-line limit of
-#: tests/test_layout.py, and a Parameters or Returns section would push them over.
-#: The summary line of each says what it takes and gives.
-_AT_LINE_LIMIT = "module at the 450-line limit"
-_KNOWN_GAPS = {
-    "skeegvid.online.decoder.OnlineDecoder.run": _AT_LINE_LIMIT,
-    "skeegvid.online.decoder.OnlineDecoder.flush": _AT_LINE_LIMIT,
-    "skeegvid.online.decoder.OnlineDecoder.recorded": _AT_LINE_LIMIT,
-    "skeegvid.online.decoder.OnlineDecoder.latency_summary": _AT_LINE_LIMIT,
-}
+#: Known gaps, each with its reason (none today).
+_KNOWN_GAPS: dict[str, str] = {}
 
 
 def _errors(path, obj, kind):

@@ -19,10 +19,10 @@ from scipy.special import log_softmax
 from .buffer import SampleRing, WindowSchedule
 from .causal import make_causal
 from .health import check_gap, check_units
+from .markers import MarkerTrack
 from .model import IncrementalModel, split_estimator
 from .results import (
     OnlineWarning,
-    TrialDecision,
     WindowDecision,
     latency_summary,
     trial_decision,
@@ -196,8 +196,8 @@ class OnlineDecoder:
         self._n_segments = 0
         if self.align == "stream":
             self._new_segment(0, None, None)
-        self._pending_markers: list = []
-        self._markers: list = []  # resolved (onset index, label)
+        trial = None if self.trial_windows is None else self.trial_windows * self.window_size
+        self._markers = MarkerTrack(self._labels, self.sfreq, self.tmin, trial)
         self._last_ts = self._last_raw = None
         self._n_windows = 0
         self._units_checked = False
@@ -224,7 +224,7 @@ class OnlineDecoder:
         timestamp : float
             The marker's timestamp on the stream's clock.
         """
-        self._pending_markers.append((str(description), float(timestamp)))
+        self._markers.add(description, timestamp)
         self._resolve_markers()
 
     def push(self, data, timestamps=None) -> list:
@@ -284,17 +284,7 @@ class OnlineDecoder:
             self._new_segment(start, None, None)
 
     def _resolve_markers(self) -> None:
-        last = self.ring.last_timestamp
-        if not self._pending_markers or last is None:
-            return
-        still = []
-        for description, ts in self._pending_markers:
-            onset = None if ts - 0.5 / self.sfreq > last else self.ring.index_at(ts, self.sfreq)
-            if onset is None:
-                still.append((description, ts))  # its samples have not arrived yet
-                continue
-            label = self._labels.get(description)
-            self._markers.append((onset, label))
+        for description, ts, onset, label in self._markers.resolve(self.ring):
             starts_trial = (
                 description in self.trial_markers
                 if self.trial_markers is not None
@@ -313,19 +303,6 @@ class OnlineDecoder:
                 for seg in self._segments:
                     seg.close(start)
                 self._new_segment(start, self.trial_windows, label)
-        self._pending_markers = still
-
-    def _true_label(self, start: int):
-        """Label of the latest marker whose trial holds the window starting at ``start``."""
-        centre = start + self.window_size // 2
-        offset = int(round(self.tmin * self.sfreq))
-        for onset, label in reversed(self._markers):
-            if onset + offset <= centre:
-                if self.trial_windows is not None:
-                    if centre >= onset + offset + self.trial_windows * self.window_size:
-                        return None
-                return label
-        return None
 
     def _cut(self, received: float) -> list:
         out = []
@@ -336,9 +313,8 @@ class OnlineDecoder:
                 if seg.stop is None and seg.n_windows is None:
                     break  # an open segment waits for more samples
                 self._segments.popleft()
-                trial = self._finish(seg)
-                if trial is not None:
-                    out.append(trial)
+                if self.align == "markers" and seg.logp:  # a trial ended
+                    out.append(trial_decision(seg, self.classes_, self.decision))
                 continue
             start, stop = nxt
             if stop > self.ring.n_total:
@@ -359,7 +335,8 @@ class OnlineDecoder:
         logp = log_softmax(logits)
         decided = time.perf_counter()
         lag = None if self._clock is None else self._clock() - float(ts[-1])
-        label = seg.label if self.align == "markers" else self._true_label(start)
+        centre = start + self.window_size // 2
+        label = seg.label if self.align == "markers" else self._markers.label_at(centre)
         decision = WindowDecision(
             index=self._n_windows,
             segment=seg.id,
@@ -379,11 +356,6 @@ class OnlineDecoder:
         seg.logp.append(logp)
         seg.decisions.append(decision)
         return decision
-
-    def _finish(self, seg) -> TrialDecision | None:
-        if self.align != "markers" or not seg.logp:
-            return None
-        return trial_decision(seg, self.classes_, self.decision)
 
     # -- the stream loop --------------------------------------------------------------
     def decisions(self, duration: float | None = None, *, max_samples: int | None = None):
@@ -409,11 +381,27 @@ class OnlineDecoder:
     __iter__ = decisions
 
     def run(self, duration: float | None = None, *, max_samples: int | None = None) -> list:
-        """Decode until the stream stops (or ``duration``); return every decision."""
+        """Decode until the stream stops (or ``duration``); return every decision.
+
+        Parameters
+        ----------
+        duration, max_samples : float or int, optional
+            As in :meth:`decisions`.
+
+        Returns
+        -------
+        list of WindowDecision and TrialDecision
+        """
         return list(self.decisions(duration, max_samples=max_samples))
 
     def flush(self) -> list:
-        """End the open trials now (e.g. when the stream stopped); return their decisions."""
+        """End the open trials now (e.g. when the stream stopped).
+
+        Returns
+        -------
+        list of WindowDecision and TrialDecision
+            The decisions this completes.
+        """
         out = []
         for seg in self._segments:
             seg.close(self.ring.n_total)
@@ -421,7 +409,12 @@ class OnlineDecoder:
         return self._emit(out)
 
     def recorded(self) -> np.ndarray:
-        """The raw samples received so far (gaps filled), ``(n_chans, n)``; needs ``record``."""
+        """The raw samples received so far (gaps filled); needs ``record=True``.
+
+        Returns
+        -------
+        ndarray of shape (n_chans, n_samples)
+        """
         if not self.record:
             raise RuntimeError("Create the decoder with record=True to keep the raw samples.")
         return (
@@ -431,7 +424,13 @@ class OnlineDecoder:
         )
 
     def latency_summary(self) -> dict:
-        """Latency and lag of the window decisions so far (see :func:`latency_summary`)."""
+        """Latency and lag of the window decisions so far.
+
+        Returns
+        -------
+        dict
+            ``{"latency": ..., "lag": ...}``, each a :func:`latency_summary`.
+        """
         return {
             "latency": latency_summary(self.history, "latency"),
             "lag": latency_summary(self.history, "lag"),
