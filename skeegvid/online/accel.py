@@ -116,18 +116,19 @@ def _traceable():
     built in NumPy from the window length, so it gets a plain int (the matrix
     becomes a constant of the trace, as it is a constant of the window length).
     """
-    from ..nn import encoder as encoder_module
+    # the module that calls it (a patch of a re-export would not be seen)
+    from ..nn import statistics
 
-    original = encoder_module._spectral_bin_matrix
+    original = statistics._spectral_bin_matrix
 
     def patched(n_times, n_bins, sfreq, device, dtype):
         return original(int(n_times), int(n_bins), sfreq, device, dtype)
 
-    encoder_module._spectral_bin_matrix = patched
+    statistics._spectral_bin_matrix = patched
     try:
         yield
     finally:
-        encoder_module._spectral_bin_matrix = original
+        statistics._spectral_bin_matrix = original
 
 
 def _fill_braindecode_properties(module: nn.Module) -> None:

@@ -16,9 +16,10 @@ from collections import deque
 import numpy as np
 from scipy.special import log_softmax
 
+from .._runtime import TorchThreads
 from .buffer import SampleRing, WindowSchedule
 from .causal import make_causal
-from .health import check_gap, check_units
+from .health import check_chunk, check_gap, check_units
 from .markers import MarkerTrack
 from .model import IncrementalModel, split_estimator
 from .results import (
@@ -86,7 +87,8 @@ class OnlineDecoder:
     bufsize : float, default=10.0
         Seconds of stream kept by the LSL buffer and the sample ring.
     threads : int, optional
-        Torch intra-op threads, set when the decoder is created (None: leave).
+        Torch intra-op threads, set when the decoder is created and given back
+        by :meth:`close` (or leaving a ``with`` block); None: leave them.
     sfreq : float, optional
         Sampling rate for :meth:`push` when the model does not know it.
     record : bool, default=False
@@ -138,10 +140,7 @@ class OnlineDecoder:
     ):
         if align not in ALIGNMENTS:
             raise ValueError(f"align must be one of {ALIGNMENTS}, got {align!r}.")
-        if threads is not None:
-            from .._runtime import set_torch_threads
-
-            set_torch_threads(threads)
+        self._threads = None if threads is None else TorchThreads(threads).__enter__()
         steps, decoder = split_estimator(estimator)
         self.estimator = decoder
         self.classes_ = decoder.classes_
@@ -242,22 +241,10 @@ class OnlineDecoder:
         list of WindowDecision and TrialDecision
         """
         received = time.perf_counter()
-        data = np.asarray(data, dtype=np.float64)
-        if data.ndim != 2 or data.shape[0] != self.n_chans:
-            raise ValueError(
-                f"Expected a chunk of shape ({self.n_chans} channels, n_samples), got "
-                f"{data.shape}: the model was fitted on {self.n_chans} channels."
-            )
-        n = data.shape[1]
-        if n == 0:
-            return []
-        if timestamps is None:
-            first = 0.0 if self._last_ts is None else self._last_ts + 1.0 / self.sfreq
-            timestamps = first + np.arange(n) / self.sfreq
-        timestamps = np.asarray(timestamps, dtype=np.float64)
-        if timestamps.shape != (n,):
-            raise ValueError(f"{n} samples but {timestamps.size} timestamps.")
-        data, timestamps, filled = check_gap(self, data, timestamps)
+        pieces = check_chunk(self, data, timestamps)
+        if len(pieces) != 1:  # empty, or a gap inside the chunk: each piece alone
+            return [d for piece in pieces for d in self.push(*piece)]
+        data, timestamps, filled = check_gap(self, *pieces[0])
         self._last_ts, self._last_raw = float(timestamps[-1]), data[:, -1].copy()
         if self.record:
             self._recorded.append(data.copy())
@@ -437,9 +424,12 @@ class OnlineDecoder:
         }
 
     def close(self) -> None:
-        """Disconnect the streams this decoder opened."""
+        """Disconnect the streams this decoder opened; give back torch's thread count."""
         if self.source is not None:
             self.source.close()
+        if self._threads is not None:
+            self._threads.__exit__(None, None, None)
+            self._threads = None
 
     def __enter__(self) -> OnlineDecoder:
         return self

@@ -16,7 +16,48 @@ import numpy as np
 
 from .results import OnlineWarning
 
-__all__ = ["check_gap", "check_units"]
+__all__ = ["check_chunk", "check_gap", "check_units"]
+
+
+def check_chunk(decoder, data, timestamps=None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Check one pushed chunk, give it timestamps, and cut it at the gaps inside it.
+
+    A pull from a stream can hold a gap (a chunk lost between two that arrived
+    together); :func:`check_gap` sees only the gap before a chunk, so the
+    chunk is cut there and each piece goes through it alone.
+
+    Parameters
+    ----------
+    decoder : OnlineDecoder
+    data : array-like of shape (n_chans, n_samples)
+    timestamps : array-like of shape (n_samples,), optional
+        Default: regular, continuing from the last chunk.
+
+    Returns
+    -------
+    list of (data, timestamps)
+        The pieces in order (none for an empty chunk).
+    """
+    data = np.asarray(data, dtype=np.float64)
+    if data.ndim != 2 or data.shape[0] != decoder.n_chans:
+        raise ValueError(
+            f"Expected a chunk of shape ({decoder.n_chans} channels, n_samples), got "
+            f"{data.shape}: the model was fitted on {decoder.n_chans} channels."
+        )
+    n = data.shape[1]
+    if n == 0:
+        return []
+    if timestamps is None:
+        last = decoder._last_ts
+        first = 0.0 if last is None else last + 1.0 / decoder.sfreq
+        timestamps = first + np.arange(n) / decoder.sfreq
+    timestamps = np.asarray(timestamps, dtype=np.float64)
+    if timestamps.shape != (n,):
+        raise ValueError(f"{n} samples but {timestamps.size} timestamps.")
+    step = np.diff(timestamps) - 1.0 / decoder.sfreq
+    cuts = np.flatnonzero(np.abs(step) > decoder.gap_tolerance) + 1
+    bounds = [0, *cuts.tolist(), n]
+    return [(data[:, a:b], timestamps[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 def check_gap(decoder, data: np.ndarray, timestamps: np.ndarray):

@@ -16,6 +16,7 @@ from skeegvid.online import (
     split_estimator,
     trials_to_raw,
 )
+from skeegvid.online.accel import AccelerationWarning
 
 from .conftest import SFREQ, WINDOW, continuous
 
@@ -45,6 +46,16 @@ def test_incremental_model_matches_the_offline_network(model, request):
             online += [im.step(trial[:, j * WINDOW : (j + 1) * WINDOW]) for j in range(2)]
         np.testing.assert_allclose(np.array(online), offline, atol=TOLERANCE)
     assert IncrementalModel(clf).kind == ("tlp" if model == "eegvid" else "window")
+
+
+@pytest.mark.parametrize("model", ["eegvid", "eegnet"])
+def test_the_network_is_traced_for_fast_inference(model, request):
+    # A silent fall-back to eager inference keeps the results and loses the speed:
+    # a refactor that moved a function the tracing patch targets did exactly that.
+    _, clf = split_estimator(request.getfixturevalue(model)[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AccelerationWarning)
+        assert IncrementalModel(clf).accelerated
 
 
 def test_a_decision_for_every_window_with_timestamps(eegvid):
@@ -84,24 +95,28 @@ def test_marker_aligned_trials_match_the_offline_causal_run(eegvid):
     assert res.realtime_factor > 1
 
 
-def test_a_dropped_chunk_is_filled_and_reported(eegvid):
+# chunk 10: the gap falls between two pushes; 7 and 1000: inside one (as when a
+# pull from a loaded machine's stream holds the chunks on both sides of a lost one)
+@pytest.mark.parametrize("chunk", [10, 7, 1000])
+def test_a_dropped_chunk_is_filled_and_reported(eegvid, chunk):
     decoder = OnlineDecoder(eegvid[0], sfreq=SFREQ)
     x = continuous(4)
     ts = np.arange(x.shape[1]) / SFREQ
     keep = np.r_[0:90, 110 : x.shape[1]]  # 20 samples (0.31 s) lost
     with pytest.warns(OnlineWarning, match="20 samples .* missing"):
-        out = _feed_ts(decoder, x[:, keep], ts[keep])
+        out = _feed_ts(decoder, x[:, keep], ts[keep], chunk)
     assert [d.start for d in out] == [0, 64, 128, 192]  # windows keep their place in time
     assert [d.n_filled for d in out] == [0, 20, 0, 0] and decoder.n_dropped_ == 20
 
 
-def test_a_long_gap_restarts_the_history(eegvid):
+@pytest.mark.parametrize("chunk", [10, 7])
+def test_a_long_gap_restarts_the_history(eegvid, chunk):
     decoder = OnlineDecoder(eegvid[0], sfreq=SFREQ, max_fill=0.5)
     x = continuous(4)
     ts = np.arange(x.shape[1]) / SFREQ
     ts[100:] += 3.0
     with pytest.warns(OnlineWarning, match="history restart"):
-        out = _feed_ts(decoder, x, ts)
+        out = _feed_ts(decoder, x, ts, chunk)
     # the first window is cut short by the gap; a new segment starts after it
     assert [(d.segment, d.position, d.start) for d in out] == [(0, 0, 0), (1, 0, 100), (1, 1, 164)]
 
@@ -135,3 +150,16 @@ def test_a_saved_model_decodes_the_same(eegnet, tmp_path):
         warnings.simplefilter("ignore")
         b = _feed(OnlineDecoder(str(path), sfreq=SFREQ), x)
     np.testing.assert_allclose([d.proba for d in a], [d.proba for d in b], atol=1e-6)
+
+
+def test_the_thread_count_is_given_back_on_close(eegnet):
+    import torch
+
+    before = torch.get_num_threads()
+    wanted = 2 if before == 1 else 1
+    with OnlineDecoder(eegnet[0], sfreq=SFREQ, threads=wanted) as decoder:
+        assert torch.get_num_threads() == wanted
+        decoder.push(continuous(1.5))
+    assert torch.get_num_threads() == before
+    decoder.close()  # a second close changes nothing
+    assert torch.get_num_threads() == before

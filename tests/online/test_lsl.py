@@ -54,7 +54,9 @@ def test_dropped_and_delayed_chunks_and_a_stopped_stream(eegvid):
     x = continuous(4.0).T  # (n_samples, n_chans)
     ts0 = time.time()
 
-    decoder = OnlineDecoder(eegvid[0], name, marker_stream=None, timeout=1.0, stall_warning=0.5)
+    # timeout well above the 0.8-s delay: on a loaded machine the pushing thread
+    # can oversleep, and a 1-s timeout then ended the stream before its last chunks
+    decoder = OnlineDecoder(eegvid[0], name, marker_stream=None, timeout=3.0, stall_warning=0.5)
     ts0 = __import__("mne_lsl").lsl.local_clock()
 
     def push():
