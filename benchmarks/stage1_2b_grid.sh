@@ -22,13 +22,16 @@ a)
     out=$RESULTS/bciciv2b_pooled_cpu
     # plain, TLP and the compute-matched plain arm
     run --protocol pooled --budget cpu --models eegnet --pretrain all --seeds 0-4 --out $out
-    # ablations (the λ=0.1 RoPE full-objective runs above are their reference)
-    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
-        --objective ce --out $out
-    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
-        --lambda-cls 0,0.2,0.3 --out $out
-    run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds 0-2 \
-        --predictor lstm,gru,transformer --out $out
+    # ablations (the λ=0.1 RoPE full-objective runs above are their reference),
+    # seed by seed: a queue stopped early still gives every claim its first pairs
+    for seed in 0 1 2; do
+        run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds $seed \
+            --objective ce --out $out
+        run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds $seed \
+            --lambda-cls 0,0.2,0.3 --out $out
+        run --protocol pooled --budget cpu --models eegnet --pretrain yes --seeds $seed \
+            --predictor lstm,gru,transformer --out $out
+    done
     ;;
 b)
     out=$RESULTS/bciciv2b_pooled_cpu
