@@ -63,7 +63,12 @@ def main(argv=None) -> None:
     parser.add_argument("--data", default=None, help="default: SKEEGVID_DATA or ../shared/data")
     parser.add_argument("--max-epochs", type=int, default=None, help="a smoke test's cap")
     parser.add_argument("--out", default=str(OUT))
+    parser.add_argument("--report-only", action="store_true", help="rewrite the .md")
     args = parser.parse_args(argv)
+    if args.report_only:
+        result = json.loads((Path(args.out) / "label_scarcity_collapse_2b.json").read_text())
+        write_markdown(result, Path(args.out))
+        return
 
     import torch
     from sklearn.base import clone
@@ -156,15 +161,29 @@ def main(argv=None) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "label_scarcity_collapse_2b.json").write_text(json.dumps(result, indent=1))
+    result["n_labelled"], result["n_train"] = int(labelled.sum()), len(y_fit)
+    (out / "label_scarcity_collapse_2b.json").write_text(json.dumps(result, indent=1))
+    write_markdown(result, out)
+
+
+def write_markdown(result: dict, out: Path) -> None:
+    """``label_scarcity_collapse_2b.md`` from the result (also ``--report-only``)."""
+    stage1 = result["stage1"]
+    at = stage1["selected_epoch"] - 1  # History rows are epochs 1..n
+    h1 = stage1["history"]
     lines = [
         "# TLP-EEGNet with few labels: Stage 2 from one fitted Stage 1",
         "",
         f"Command: `OMP_NUM_THREADS=1 python benchmarks/label_scarcity_collapse_2b.py "
-        f"--fraction {args.fraction} --seed {args.seed}`. Pooled 2b, budget cpu, "
-        f"{int(labelled.sum())} labelled of {len(y_fit)} training trials. Stage 1: "
-        f"{result['stage1']['epochs']} epochs, epoch {result['stage1']['selected_epoch']} "
-        f"restored. Linear probe on Stage 1's trial embeddings (labelled trials): "
-        f"{100 * result['probe_trial_accuracy']:.2f} % of test trials.",
+        f"--fraction {result['fraction']} --seed {result['seed']}`. Pooled 2b, budget cpu, "
+        f"{result['n_labelled']} labelled of {result['n_train']} training trials.",
+        "",
+        f"Stage 1: {stage1['epochs']} epochs, epoch {stage1['selected_epoch']} restored; there "
+        f"the intent head's validation accuracy was {h1['valid_aux_acc'][at]:.3f} and its "
+        f"training CE {h1['train_cls'][at]:.3f} (ln 2 = 0.693 is chance), the online latents' "
+        f"participation ratio {h1['valid_online_pr'][at]:.2f}. A logistic-regression probe on "
+        f"Stage 1's trial embeddings (fitted on the labelled trials) scores "
+        f"{100 * result['probe_trial_accuracy']:.2f} % of the test trials.",
         "",
         "| Stage 2 | window % | trial % | epochs (restored) |",
         "|---|---|---|---|",
@@ -174,6 +193,10 @@ def main(argv=None) -> None:
             f"| {name} | {100 * v['window_accuracy']:.2f} | {100 * v['trial_accuracy']:.2f} | "
             f"{v['stage2_epochs']} ({v['stage2_selected_epoch']}) |"
         )
+    lines += ["", "Stage 2 validation loss per epoch (first 30):", ""]
+    for name, v in result["variants"].items():
+        losses = ", ".join(f"{x:.3f}" for x in v["history"]["valid_loss"][:30])
+        lines.append(f"- {name}: {losses}")
     (out / "label_scarcity_collapse_2b.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
