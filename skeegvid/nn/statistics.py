@@ -38,6 +38,8 @@ def _spectral_bin_matrix(
     Built once per ``(n_times, n_bins, sfreq)`` (cached): it was rebuilt on every
     forward pass, a fifth of a millisecond of each online decision.
     """
+    # int(): a cache key, and under torch.jit.trace (online/accel.py) sizes are traced
+    # values; as ints the matrix becomes a constant of the trace.
     mat = _bin_matrix(int(n_times), int(n_bins), None if sfreq is None else float(sfreq))
     return mat.to(device=device, dtype=dtype)
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import copy
 import warnings
-from contextlib import contextmanager
 
 import torch
 from torch import nn
@@ -108,29 +107,6 @@ def _undilate(conv: nn.Conv1d) -> nn.Conv1d:
     return new.to(conv.weight.device, conv.weight.dtype).requires_grad_(False)
 
 
-@contextmanager
-def _traceable():
-    """Let the EEG-VID encoder's statistical branch be traced.
-
-    While tracing, tensor sizes are traced values; the spectral-bin matrix is
-    built in NumPy from the window length, so it gets a plain int (the matrix
-    becomes a constant of the trace, as it is a constant of the window length).
-    """
-    # the module that calls it (a patch of a re-export would not be seen)
-    from ..nn import statistics
-
-    original = statistics._spectral_bin_matrix
-
-    def patched(n_times, n_bins, sfreq, device, dtype):
-        return original(int(n_times), int(n_bins), sfreq, device, dtype)
-
-    statistics._spectral_bin_matrix = patched
-    try:
-        yield
-    finally:
-        statistics._spectral_bin_matrix = original
-
-
 def _fill_braindecode_properties(module: nn.Module) -> None:
     """Tracing reads every attribute; braindecode raises on an unset ``chs_info``."""
     for sub in module.modules():
@@ -185,7 +161,9 @@ def trace_step(step: nn.Module, example: tuple[torch.Tensor, ...]):
 
 
 def _trace(step: nn.Module, example: tuple[torch.Tensor, ...], how: str):
-    with torch.no_grad(), _traceable(), warnings.catch_warnings():
+    # nn.statistics builds the spectral-bin matrix from int() sizes, so the traced
+    # window length becomes a constant of the trace, as it is of the window length.
+    with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # TracerWarnings about constants
         if how == "module":
             _fill_braindecode_properties(step)

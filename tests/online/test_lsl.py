@@ -54,8 +54,8 @@ def test_dropped_and_delayed_chunks_and_a_stopped_stream(eegvid):
     x = continuous(4.0).T  # (n_samples, n_chans)
     ts0 = time.time()
 
-    # timeout well above the 0.8-s delay: on a loaded machine the pushing thread
-    # can oversleep, and a 1-s timeout then ended the stream before its last chunks
+    # timeout well above the 0.8-s delay, so that a pushing thread oversleeping on
+    # a loaded machine is not taken for a stopped stream
     decoder = OnlineDecoder(eegvid[0], name, marker_stream=None, timeout=3.0, stall_warning=0.5)
     ts0 = __import__("mne_lsl").lsl.local_clock()
 
