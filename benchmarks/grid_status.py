@@ -31,10 +31,12 @@ TRAIN = {"stage1_data": "train", "label_fraction": "1"}
 #: times a pooled fit's three sessions of nine (used only where none was measured).
 LOSO_FOLD_COST = 1.5
 TRANSDUCTIVE_COST = 1.9
+#: Marks an issue-13 cell whose runs are an issue-12 cell's (counted once in the total).
+SHARED_MARK = " (= issue 12's)"
 
 
-def _cells() -> list[tuple[str, str, str, dict, list[int]]]:
-    """(issue, folder, cell name, column match, seeds required) of every grid cell."""
+def _cells() -> list[tuple[str, str | tuple[str, ...], str, dict, list[int]]]:
+    """(issue, folder or folders, cell name, column match, seeds required) of every cell."""
     cells = []
     for model, seeds in [("eegnet", range(5)), ("shallow", range(3))]:
         for arm, match in [
@@ -87,12 +89,14 @@ def _cells() -> list[tuple[str, str, str, dict, list[int]]]:
             ("TLP train", {**TLP, **TRAIN}),
             ("TLP train+test", {**TLP, "stage1_data": "train+test"}),
         ]:
-            folder = POOLED if arm != "TLP train+test" else UNLABELED
+            in_pooled = arm != "TLP train+test"
+            # issue 12 asks the same seeds 0-4 of EEGNet, but only 0-2 of Shallow
+            shared = in_pooled and model == "eegnet"
             cells.append(
                 (
                     "13",
-                    folder,
-                    f"pooled cpu {model} {arm}",
+                    POOLED if in_pooled else UNLABELED,
+                    f"pooled cpu {model} {arm}" + (SHARED_MARK if shared else ""),
                     {"model": model, **match},
                     list(range(5)),
                 )
@@ -118,11 +122,15 @@ def _cells() -> list[tuple[str, str, str, dict, list[int]]]:
             ("TLP train", {**TLP, "stage1_data": "train"}),
             ("TLP train+test", {**TLP, "stage1_data": "train+test"}),
         ]:
+            # plain and train-only are issue 12's LOSO runs (share_runs.py copies them)
+            shared = arm != "TLP train+test"
             cells.append(
                 (
                     "13",
-                    "bciciv2b_loso_cpu_unlabeled",
-                    f"loso cpu {model} {arm}",
+                    ("bciciv2b_loso_cpu_unlabeled", "bciciv2b_loso_cpu")
+                    if shared
+                    else "bciciv2b_loso_cpu_unlabeled",
+                    f"loso cpu {model} {arm}" + (SHARED_MARK if shared else ""),
                     {"model": model, **match},
                     [0, 1, 2],
                 )
@@ -157,7 +165,9 @@ def status() -> pd.DataFrame:
     frames = _frames()
     rows = []
     for issue, folder, name, match, seeds in _cells():
-        frame = frames.get(folder, pd.DataFrame())
+        folders = (folder,) if isinstance(folder, str) else folder
+        found = [frames[f] for f in folders if f in frames and not frames[f].empty]
+        frame = pd.concat(found) if found else pd.DataFrame()
         done = select_rows(frame, **match) if not frame.empty else frame
         loso = name.startswith("loso")
         units = [(s, f) for s in seeds for f in (range(1, 10) if loso else ["all"])]
@@ -199,9 +209,12 @@ def main() -> None:
         "",
     ]
     for issue, block in table.groupby("issue"):
-        total = block["missing core-h (est.)"].sum()
+        hours = block["missing core-h (est.)"]
+        own = hours[~block["cell"].str.endswith(SHARED_MARK)].sum()
+        shared = hours.sum() - own
+        also = f" (and {shared:.0f} of issue 12's, the same runs)" if shared else ""
         lines += [
-            f"## Issue {issue}: about {total:.0f} single-thread hours missing",
+            f"## Issue {issue}: about {own:.0f} single-thread hours missing{also}",
             "",
             block.drop(columns="issue").to_markdown(index=False),
             "",

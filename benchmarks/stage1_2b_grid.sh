@@ -41,10 +41,15 @@ b)
         --seeds 0-2 --out $out
     ;;
 c)
-    for protocol in within loso; do
-        run --protocol $protocol --budget cpu --models eegnet,shallow --pretrain both \
-            --seeds 0-2 --out $RESULTS/bciciv2b_${protocol}_cpu
-    done
+    run --protocol within --budget cpu --models eegnet,shallow --pretrain both \
+        --seeds 0-2 --out $RESULTS/bciciv2b_within_cpu
+    # the LOSO plain and TLP runs are issue 13's too: take those fitted there
+    # (unlabeled_2b.sh loso) instead of fitting them again, and give ours back
+    loso=$RESULTS/bciciv2b_loso_cpu
+    python benchmarks/share_runs.py ${loso}_unlabeled $loso
+    run --protocol loso --budget cpu --models eegnet,shallow --pretrain both \
+        --seeds 0-2 --out $loso
+    python benchmarks/share_runs.py $loso ${loso}_unlabeled
     ;;
 *)
     echo "usage: $0 a|b|c" >&2

@@ -10,8 +10,9 @@
 # folder's results.csv and skipped when the queue starts again, so a stopped
 # queue resumes where it stopped; two queues can share the pooled folder (one
 # torch thread each). The study-setting rows (label fraction 1, Stage 1 on the
-# training sessions) of the pooled folder are the same runs as
-# bciciv2b_pooled_cpu's, copied there so that the report can pair them.
+# training sessions) of the pooled and LOSO folders are the same runs as
+# issue 12's grids' (bciciv2b_pooled_cpu, bciciv2b_loso_cpu), copied by
+# share_runs.py so that the report can pair them without fitting them twice.
 # Data: SKEEGVID_DATA or ../shared/data.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,12 +28,18 @@ scarcity)
         --out $RESULTS/bciciv2b_pooled_cpu_unlabeled
     ;;
 transductive)
+    # its reference, train-only Stage 1, is the study-setting pooled grid's
+    python benchmarks/share_runs.py $RESULTS/bciciv2b_pooled_cpu $RESULTS/bciciv2b_pooled_cpu_unlabeled
     run --protocol pooled --pretrain yes --seeds "$SEEDS" --stage1-data train+test \
         --out $RESULTS/bciciv2b_pooled_cpu_unlabeled
     ;;
 loso)
+    # plain and train-only TLP are issue 12's LOSO runs too: take those already
+    # fitted there instead of fitting them again (and give ours back after)
+    python benchmarks/share_runs.py $RESULTS/bciciv2b_loso_cpu $RESULTS/bciciv2b_loso_cpu_unlabeled
     run --protocol loso --pretrain both --seeds "${SEEDS}" --stage1-data train,train+test \
         --out $RESULTS/bciciv2b_loso_cpu_unlabeled
+    python benchmarks/share_runs.py $RESULTS/bciciv2b_loso_cpu_unlabeled $RESULTS/bciciv2b_loso_cpu
     ;;
 *)
     echo "usage: $0 scarcity|transductive|loso" >&2
