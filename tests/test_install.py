@@ -36,6 +36,12 @@ DISTRIBUTION = {
     "cv2": "opencv-python",
 }
 
+#: Modules of this checkout, not distributions (the tests' helpers included).
+_FIRST_PARTY = {"skeegvid", "__future__", "_data", "conftest"}
+#: Imports of the tests that the README's test command need not install: each
+#: test that uses one skips, or checks the error, when it is missing.
+TESTS_OPTIONAL = {"segment_anything"}
+
 #: Truly optional imports: import name -> (extra, text the ImportError must contain).
 OPTIONAL = {
     "segment_anything": ("sam", "segment-anything"),
@@ -79,10 +85,10 @@ def _distribution(module: str) -> str:
     return re.sub(r"[-_.]+", "-", DISTRIBUTION.get(module, module)).lower()
 
 
-def _imports() -> dict[str, list[str]]:
-    """Top-level third-party module -> ``file:line`` of each import in skeegvid."""
+def _imports(root: Path = PACKAGE) -> dict[str, list[str]]:
+    """Top-level third-party module -> ``file:line`` of each import under ``root``."""
     found: dict[str, list[str]] = {}
-    for file in sorted(PACKAGE.rglob("*.py")):
+    for file in sorted(root.rglob("*.py")):
         tree = ast.parse(file.read_text(encoding="utf-8"), filename=str(file))
         for node in ast.walk(tree):
             names = []
@@ -101,7 +107,7 @@ def _imports() -> dict[str, list[str]]:
                 names = [node.args[0].value]
             for name in names:
                 top = name.split(".")[0]
-                if top in sys.stdlib_module_names or top == "skeegvid" or top == "__future__":
+                if top in sys.stdlib_module_names or top in _FIRST_PARTY:
                     continue
                 where = f"{file.relative_to(ROOT)}:{node.lineno}"
                 found.setdefault(top, []).append(where)
@@ -151,6 +157,19 @@ def test_every_import_is_a_core_dependency_or_declared_optional():
         "does not install them; add them to [project] dependencies in pyproject.toml "
         f"(or, if truly optional, to OPTIONAL in this test with a guarded import): {missing}"
     )
+
+
+def test_every_import_of_the_tests_is_installed_by_the_readme_test_command():
+    # The README's test command installs ".[dev]": what the tests import must be
+    # core or dev, or a test passes on a machine that had it by hand and fails
+    # on a fresh one (numpydoc did: only the docs extra had it).
+    installed = set(_core()) | {_name(r) for r in _extras()["dev"]}
+    missing = {
+        module: where[:3]
+        for module, where in _imports(ROOT / "tests").items()
+        if module not in TESTS_OPTIONAL and _distribution(module) not in installed
+    }
+    assert not missing, f"add these to the [dev] extra in pyproject.toml: {missing}"
 
 
 @pytest.mark.parametrize("module", sorted(OPTIONAL))
