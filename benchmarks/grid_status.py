@@ -171,9 +171,11 @@ def status() -> pd.DataFrame:
         done = select_rows(frame, **match) if not frame.empty else frame
         loso = name.startswith("loso")
         units = [(s, f) for s in seeds for f in (range(1, 10) if loso else ["all"])]
-        have = (
-            set() if done.empty else {(int(s), str(f)) for s, f in zip(done["seed"], done["fold"])}
-        )
+        # a within-subject run's rows carry each subject as its fold: a seed is one unit
+        have = set()
+        if not done.empty:
+            folds = done["fold"] if loso else ["all"] * len(done)
+            have = {(int(s), str(f)) for s, f in zip(done["seed"], folds)}
         missing = [u for u in units if (u[0], str(u[1])) not in have]
         budget = "quick" if "quick" in name else "cpu"
         data = match.get("stage1_data", "train")
