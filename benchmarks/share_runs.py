@@ -59,7 +59,7 @@ def share_runs(source: Path, destination: Path) -> int:
     if not new.empty:
         destination.mkdir(parents=True, exist_ok=True)
         _append(target, new)
-    return len({key for key in keys if key not in done})
+    return len(_done_keys(new))
 
 
 def main(argv: list[str] | None = None) -> None:
