@@ -6,7 +6,10 @@ arm. For each claim and level (window, trial) it reports the mean paired
 difference with a 95 % percentile-bootstrap interval over the pairs, the
 Wilcoxon signed-rank p-value over the same pairs, and how many pairs are
 positive. A claim is **held** when the window-level interval lies above 0,
-**not held** otherwise (with "opposite" when it lies below 0).
+**not held** otherwise (with "opposite" when it lies below 0). A table tests
+many claims at once, so each also gets its Holm-adjusted window-level p over
+the table's claims; a claim held by its interval whose adjusted p is not below
+0.05 is marked "not after Holm".
 
 The claims (method §11):
 
@@ -26,7 +29,7 @@ import pandas as pd
 from .results import KEY, NA, select_rows
 from .study import study_gain
 
-__all__ = ["claim_rows", "claims_section", "paired_stats", "training_section"]
+__all__ = ["claim_rows", "claims_section", "holm", "paired_stats", "training_section"]
 
 #: Columns that pair two runs.
 PAIR_ON = ["dataset", "protocol", "budget", "model", "seed", "subject"]
@@ -73,6 +76,39 @@ def paired_stats(deltas, *, n_boot: int = 10_000, seed: int = 0) -> dict:
     if np.count_nonzero(d) >= 2:
         out["p"] = float(wilcoxon(d).pvalue)
     return out
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjustment of p-values for a family of tests.
+
+    Parameters
+    ----------
+    pvalues : array-like
+        One p-value per test; NaNs are not tests (they stay NaN and do not
+        count in the family's size).
+
+    Returns
+    -------
+    ndarray
+        The adjusted p-values, in the input order, capped at 1.
+    """
+    p = np.asarray(pvalues, dtype=float)
+    adjusted = np.full(p.shape, np.nan)
+    tested = np.flatnonzero(np.isfinite(p))
+    order = tested[np.argsort(p[tested], kind="stable")]
+    m = len(order)
+    # the i-th smallest p is multiplied by (m - i); the running max keeps the order
+    scaled = np.minimum(1.0, p[order] * (m - np.arange(m)))
+    adjusted[order] = np.maximum.accumulate(scaled)
+    return adjusted
+
+
+def add_holm(rows: list[dict], level: str = "window") -> list[dict]:
+    """Store the Holm-adjusted ``level`` p of each row (over all ``rows``) as ``p_holm``."""
+    adjusted = holm([r[level]["p"] for r in rows])
+    for r, p in zip(rows, adjusted, strict=True):
+        r[level]["p_holm"] = float(p)
+    return rows
 
 
 def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
@@ -170,16 +206,22 @@ def _verdict(stats: dict) -> str:
     if not np.isfinite(stats["low"]):
         return "–"
     if stats["low"] > 0:
+        if not stats.get("p_holm", 0.0) < 0.05:
+            return "**held** (not after Holm)"
         return "**held**"
     if stats["high"] < 0:
         return "**not held** (opposite)"
     return "**not held** (interval spans 0)"
 
 
+def _fmt_p(p: float) -> str:
+    return "–" if not np.isfinite(p) else f"{p:.3g}"
+
+
 def _fmt(stats: dict) -> str:
     if not stats["n"]:
         return "–"
-    p = "–" if not np.isfinite(stats["p"]) else f"{stats['p']:.3g}"
+    p = _fmt_p(stats["p"])
     return (
         f"{stats['mean'] * 100:+.2f} [{stats['low'] * 100:+.2f}, {stats['high'] * 100:+.2f}]"
         f", p={p}, {stats['k']}/{stats['n']}"
@@ -188,23 +230,25 @@ def _fmt(stats: dict) -> str:
 
 def claims_section(frame: pd.DataFrame) -> list[str]:
     """Markdown lines: one table of the study's claims, held or not held on these runs."""
-    rows = claim_rows(frame)
+    rows = add_holm(claim_rows(frame))
     lines = ["## The study's claims on these runs", ""]
     if not rows:
         return [*lines, "No paired runs to test a claim yet.", ""]
     lines += [
         "Paired on (seed, subject); points; 95 % bootstrap interval over the pairs, "
         "two-sided Wilcoxon signed-rank p over the same pairs, and positive pairs k/n. "
-        "Held = the window-level interval lies above 0.",
+        "Held = the window-level interval lies above 0. Holm p: the window-level p "
+        f"adjusted for the {sum(np.isfinite(r['window']['p']) for r in rows)} tests of this "
+        "table; a held claim whose Holm p is not below 0.05 is marked so.",
         "",
-        "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n "
+        "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n | Holm p "
         "| trial Δ [95 % CI], p, k/n | study |",
-        "|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['claim']} | {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
-            f"| {_fmt(r['trial'])} | {r['study']} |"
+            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['trial'])} | {r['study']} |"
         )
     return [*lines, ""]
 

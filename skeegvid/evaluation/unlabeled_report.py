@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .claims import _fmt, _pairs, _verdict, paired_stats
+from .claims import _fmt, _fmt_p, _pairs, _verdict, add_holm, paired_stats
 from .results import select_rows
 
 __all__ = ["plot_label_scarcity", "unlabeled_section"]
@@ -124,24 +124,25 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
             f"| {protocol} | {float(frac) * 100:g} % | {model} | {name} | {len(per_seed)} "
             f"| {_mean_sd(per_seed['window_accuracy'])} | {_mean_sd(per_seed['trial_accuracy'])} |"
         )
-    rows = comparison_rows(frame)
+    rows = add_holm(comparison_rows(frame))
     lines += [
         "",
         "Paired on (seed, subject), points, 95 % bootstrap interval, Wilcoxon p, k/n; "
-        "held = the window interval lies above 0.",
+        "held = the window interval lies above 0; Holm p: the window p adjusted for "
+        "this table's comparisons (a held one not below 0.05 after it is marked so).",
         "",
         "| protocol | comparison | labelled | backbone | verdict (window) "
-        "| window Δ [95 % CI], p, k/n | trial Δ [95 % CI], p, k/n |",
-        "|---|---|---|---|---|---|---|",
+        "| window Δ [95 % CI], p, k/n | Holm p | trial Δ [95 % CI], p, k/n |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['protocol']} | {r['comparison']} | {float(r['fraction']) * 100:g} % "
             f"| {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
-            f"| {_fmt(r['trial'])} |"
+            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['trial'])} |"
         )
     if not rows:
-        lines.append("| – | no paired runs yet | | | | | |")
+        lines.append("| – | no paired runs yet | | | | | | |")
     return [*lines, ""]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import matplotlib
+import numpy as np
 import pytest
 
 from skeegvid.evaluation.report import make_report
@@ -70,3 +71,26 @@ def test_claims_report_paired_statistics(results_csv, tmp_path):
     assert "The study's claims on these runs" in text
     assert "not held" in text  # the pooled fixture's interval spans 0
     assert "**held**" in text  # within-subject eegvid: +6 points in every pair
+
+
+def test_holm_adjusts_for_the_family_and_keeps_the_order():
+    from skeegvid.evaluation.claims import holm
+
+    # sorted p 0.01, 0.02, 0.04 -> x3, x2, x1 = 0.03, 0.04, 0.04 (running max)
+    adjusted = holm([0.04, 0.01, np.nan, 0.02])
+    np.testing.assert_allclose(adjusted[[0, 1, 3]], [0.04, 0.03, 0.04])
+    assert np.isnan(adjusted[2])  # NaN is not a test and does not enlarge the family
+    np.testing.assert_allclose(holm([0.5, 0.6]), [1.0, 1.0])  # capped at 1
+    assert holm([]).shape == (0,)
+
+
+def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
+    from skeegvid.evaluation.claims import _verdict
+
+    held = {"low": 0.001, "high": 0.01, "p": 0.03, "p_holm": 0.09}
+    assert _verdict(held) == "**held** (not after Holm)"
+    assert _verdict({**held, "p_holm": 0.01}) == "**held**"
+    assert _verdict({**held, "p_holm": float("nan")}) == "**held** (not after Holm)"
+    assert _verdict({"low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}).startswith(
+        "**not held** (opposite)"
+    )
