@@ -267,8 +267,8 @@ def training_section(frame: pd.DataFrame) -> list[str]:
         "## Training: epochs run and the epoch restored (mean over runs)",
         "",
         "| protocol | model | Stage 1 | config | runs | S1 epochs (best) | S2 epochs (best) "
-        "| hit max_epochs |",
-        "|---|---|---|---|---|---|---|---|",
+        "| S1 restored epoch 1 | hit max_epochs |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for key, g in runs.groupby(keys, sort=False, dropna=False):
         protocol, model, pretrain, lam, pred, objective = key
@@ -279,9 +279,13 @@ def training_section(frame: pd.DataFrame) -> list[str]:
             return "–" if values.isna().all() else f"{values.mean():.1f}"
 
         hits = pd.Series(g["hit_max_epochs"]).astype(str).str.lower().eq("true").sum()
+        # the failure this table watches for: Stage 1 selection keeping its first epoch
+        first = pd.to_numeric(g["stage1_best_epoch"], errors="coerce")
+        restored_first = "–" if first.isna().all() else f"{int((first == 1).sum())} of {len(g)}"
         lines.append(
             f"| {protocol} | {model} | {pretrain} | {config} | {len(g)} "
             f"| {mean('stage1_epochs')} ({mean('stage1_best_epoch')}) "
-            f"| {mean('stage2_epochs')} ({mean('stage2_best_epoch')}) | {hits} of {len(g)} |"
+            f"| {mean('stage2_epochs')} ({mean('stage2_best_epoch')}) | {restored_first} "
+            f"| {hits} of {len(g)} |"
         )
     return [*lines, ""]

@@ -94,3 +94,35 @@ def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     assert _verdict({"low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}).startswith(
         "**not held** (opposite)"
     )
+
+
+def test_training_table_counts_the_runs_whose_stage1_kept_its_first_epoch():
+    import pandas as pd
+
+    from skeegvid.evaluation.claims import training_section
+
+    def run(seed, pretrain, s1_best):
+        return {
+            "dataset": "bciciv2b",
+            "protocol": "pooled",
+            "model": "deep4",
+            "pretrain": pretrain,
+            "seed": seed,
+            "subject": "all",
+            "stage1_epochs": np.nan if s1_best is None else 11.0,
+            "stage1_best_epoch": np.nan if s1_best is None else float(s1_best),
+            "stage2_epochs": 30,
+            "stage2_best_epoch": 28,
+            "hit_max_epochs": False,
+            "lambda_cls": "0.1" if pretrain == "yes" else "-",
+            "predictor": "rope" if pretrain == "yes" else "-",
+            "objective": "full" if pretrain == "yes" else "-",
+        }
+
+    frame = pd.DataFrame([run(0, "yes", 1), run(1, "yes", 8), run(2, "yes", 1), run(0, "no", None)])
+    table = "\n".join(training_section(frame))
+    assert "S1 restored epoch 1" in table
+    tlp = next(line for line in table.splitlines() if "| deep4 | yes |" in line)
+    assert "| 2 of 3 |" in tlp
+    plain = next(line for line in table.splitlines() if "| deep4 | no |" in line)
+    assert "| – |" in plain
