@@ -202,9 +202,15 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
     return rows
 
 
+#: Fewer pairs than this give no verdict: a bootstrap over one or two pairs is no interval.
+MIN_PAIRS = 3
+
+
 def _verdict(stats: dict) -> str:
     if not np.isfinite(stats["low"]):
         return "–"
+    if stats["n"] < MIN_PAIRS:
+        return f"– ({stats['n']} pair{'s' if stats['n'] != 1 else ''}: too few)"
     if stats["low"] > 0:
         if not stats.get("p_holm", 0.0) < 0.05:
             return "**held** (not after Holm)"

@@ -87,13 +87,15 @@ def test_holm_adjusts_for_the_family_and_keeps_the_order():
 def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     from skeegvid.evaluation.claims import _verdict
 
-    held = {"low": 0.001, "high": 0.01, "p": 0.03, "p_holm": 0.09}
+    held = {"n": 12, "low": 0.001, "high": 0.01, "p": 0.03, "p_holm": 0.09}
     assert _verdict(held) == "**held** (not after Holm)"
     assert _verdict({**held, "p_holm": 0.01}) == "**held**"
     assert _verdict({**held, "p_holm": float("nan")}) == "**held** (not after Holm)"
-    assert _verdict({"low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}).startswith(
-        "**not held** (opposite)"
-    )
+    opposite = {"n": 12, "low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}
+    assert _verdict(opposite).startswith("**not held** (opposite)")
+    # one pair is a point, not an interval: no verdict either way
+    assert _verdict({**opposite, "n": 1, "low": -0.01, "high": -0.01}) == "– (1 pair: too few)"
+    assert _verdict({**held, "n": 2}) == "– (2 pairs: too few)"
 
 
 def test_training_table_counts_the_runs_whose_stage1_kept_its_first_epoch():
