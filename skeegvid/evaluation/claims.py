@@ -207,12 +207,19 @@ MIN_PAIRS = 3
 
 
 def _verdict(stats: dict) -> str:
+    """Held / not held from the interval; a held claim is qualified by its Holm p.
+
+    Without a Holm p (:func:`add_holm` not run) the raw p qualifies it
+    instead: a missing value must never read as significant.
+    """
     if not np.isfinite(stats["low"]):
         return "–"
     if stats["n"] < MIN_PAIRS:
         return f"– ({stats['n']} pair{'s' if stats['n'] != 1 else ''}: too few)"
     if stats["low"] > 0:
-        if not stats.get("p_holm", 0.0) < 0.05:
+        if "p_holm" not in stats:
+            return "**held**" if stats["p"] < 0.05 else "**held** (p ≥ 0.05)"
+        if not stats["p_holm"] < 0.05:
             return "**held** (not after Holm)"
         return "**held**"
     if stats["high"] < 0:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import matplotlib
 import numpy as np
 import pytest
@@ -70,7 +72,9 @@ def test_claims_report_paired_statistics(results_csv, tmp_path):
     text = make_report(results_csv, tmp_path).read_text()
     assert "The study's claims on these runs" in text
     assert "not held" in text  # the pooled fixture's interval spans 0
-    assert "**held**" in text  # within-subject eegvid: +6 points in every pair
+    # within-subject eegvid: +6 points in every pair (the verdict cell itself, with or
+    # without the Holm qualifier, not the "not held" of another row)
+    assert re.search(r"\| \*\*held\*\*( \(not after Holm\))? \|", text)
 
 
 def test_holm_adjusts_for_the_family_and_keeps_the_order():
@@ -91,6 +95,11 @@ def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     assert _verdict(held) == "**held** (not after Holm)"
     assert _verdict({**held, "p_holm": 0.01}) == "**held**"
     assert _verdict({**held, "p_holm": float("nan")}) == "**held** (not after Holm)"
+    # no Holm p: the raw p decides, and a missing value never reads as significant
+    no_holm = {k: v for k, v in held.items() if k != "p_holm"}
+    assert _verdict(no_holm) == "**held**"
+    assert _verdict({**no_holm, "p": 0.2}) == "**held** (p ≥ 0.05)"
+    assert _verdict({**no_holm, "p": float("nan")}) == "**held** (p ≥ 0.05)"
     opposite = {"n": 12, "low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}
     assert _verdict(opposite).startswith("**not held** (opposite)")
     # one pair is a point, not an interval: no verdict either way
