@@ -30,7 +30,10 @@ TRAIN = {"stage1_data": "train", "label_fraction": "1"}
 #: A leave-one-subject-out fold trains on 8 subjects' five sessions: about 1.5
 #: times a pooled fit's three sessions of nine (used only where none was measured).
 LOSO_FOLD_COST = 1.5
+#: Pooled Stage 1 on the evaluation sessions too: about twice the trials (EEGNet: 1.9x).
 TRANSDUCTIVE_COST = 1.9
+#: A LOSO fold's Stage 1 with the held-out subject's EEG: nine subjects' trials, not eight.
+LOSO_TRANSDUCTIVE_COST = 9 / 8
 #: Marks an issue-13 cell whose runs are an issue-12 cell's (counted once in the total).
 SHARED_MARK = " (= issue 12's)"
 
@@ -142,11 +145,11 @@ def _frames() -> dict[str, pd.DataFrame]:
     return {p.parent.name: _read_results(p) for p in RESULTS.glob("*/results.csv")}
 
 
-def _fit_minutes(frames, model, pretrain, stage1_data, budget) -> float:
-    """Median single-run fit time (min) of this arm in the pooled files; NaN if none."""
+def _fit_minutes(frames, model, pretrain, stage1_data, budget, protocol="pooled") -> float:
+    """Median single-run fit time (min) of this arm in the ``protocol`` files; NaN if none."""
     times = []
     for name, frame in frames.items():
-        if "pooled" not in name or frame.empty:
+        if protocol not in name or frame.empty:
             continue
         rows = select_rows(
             frame,
@@ -155,10 +158,26 @@ def _fit_minutes(frames, model, pretrain, stage1_data, budget) -> float:
             stage1_data=stage1_data,
             budget=budget,
             label_fraction="1",
-            subject="all",
+            **({"subject": "all"} if protocol == "pooled" else {}),
         )
         times.extend(rows["fit_time"].dropna().tolist())
     return float(np.median(times)) / 60 if times else float("nan")
+
+
+def _cost(frames, model, pretrain, stage1_data, budget, loso: bool) -> float:
+    """Minutes per missing unit: measured where the arm ran, else scaled from what did."""
+    fit = lambda *arm, protocol: _fit_minutes(frames, model, *arm, budget, protocol)  # noqa: E731
+    if loso:
+        measured = fit(pretrain, stage1_data, protocol="loso")
+        if np.isfinite(measured):
+            return measured
+        if stage1_data == "train+test":
+            return LOSO_TRANSDUCTIVE_COST * _cost(frames, model, "yes", "train", budget, loso)
+        return LOSO_FOLD_COST * _cost(frames, model, pretrain, stage1_data, budget, loso=False)
+    measured = fit(pretrain, stage1_data, protocol="pooled")
+    if np.isnan(measured) and stage1_data == "train+test":
+        return TRANSDUCTIVE_COST * fit("yes", "train", protocol="pooled")
+    return measured
 
 
 def status() -> pd.DataFrame:
@@ -179,13 +198,7 @@ def status() -> pd.DataFrame:
         missing = [u for u in units if (u[0], str(u[1])) not in have]
         budget = "quick" if "quick" in name else "cpu"
         data = match.get("stage1_data", "train")
-        per_fit = _fit_minutes(frames, match["model"], match["pretrain"], data, budget)
-        if np.isnan(per_fit) and data == "train+test":
-            # never measured: Stage 1 on about twice the trials (EEGNet measured 1.9x)
-            train = _fit_minutes(frames, match["model"], "yes", "train", budget)
-            per_fit = TRANSDUCTIVE_COST * train
-        if loso:
-            per_fit *= LOSO_FOLD_COST
+        per_fit = _cost(frames, match["model"], match["pretrain"], data, budget, loso)
         rows.append(
             {
                 "issue": issue,
@@ -205,9 +218,10 @@ def main() -> None:
         "",
         "Command: `python benchmarks/grid_status.py`. A unit is one seed (pooled, within) or "
         "one (seed, fold) (leave-one-subject-out). The estimate is the missing units times "
-        "the median measured fit time of the same arm and budget (pooled, one thread), "
-        "×1.5 for a LOSO fold, ×1.9 for a transductive arm never measured; NaN where the "
-        "arm was never measured.",
+        "the median measured fit time (one thread) of the same arm, budget and protocol. "
+        "Where that was never measured: a LOSO fold is ×1.5 a pooled fit, a pooled "
+        "transductive Stage 1 ×1.9 the pooled TLP fit, a LOSO transductive one ×9/8 the "
+        "LOSO TLP fit (nine subjects' trials, not eight); NaN where nothing was measured.",
         "",
     ]
     for issue, block in table.groupby("issue"):
