@@ -89,7 +89,11 @@ def _read_results(path: Path) -> pd.DataFrame:
         frame["n_labeled_trials"] = frame["n_train_trials"]
     frame["n_labeled_trials"] = frame["n_labeled_trials"].fillna(frame["n_train_trials"])
     frame["label_fraction"] = [fmt_fraction(v) for v in frame["label_fraction"]]
-    return frame
+    # A run written twice (two queues that both planned it before either wrote it)
+    # must count once in every pairing.
+    # (Files of older layouts may lack some key columns: compare on those present.)
+    subset = [c for c in (*KEY, "subject") if c in frame]
+    return frame.drop_duplicates(subset=subset, keep="first", ignore_index=True)
 
 
 def fmt_fraction(value) -> str:
@@ -112,10 +116,29 @@ def _done_keys(frame: pd.DataFrame) -> set[tuple[str, ...]]:
     return {tuple(str(v) for v in row) for row in frame[KEY].itertuples(index=False)}
 
 
-def _append(path: Path, rows: pd.DataFrame) -> None:
-    """Append ``rows`` to the CSV (header only for a new file) and rewrite its JSON mirror."""
+def _append(path: Path, rows: pd.DataFrame) -> int:
+    """Append ``rows`` to the CSV (header only for a new file) and rewrite its JSON mirror.
+
+    Rows of a run already in the file are dropped, not appended: two
+    invocations on the same ``out`` folder may both plan a run before either
+    writes it, and the second result must not count twice.
+
+    Returns
+    -------
+    int
+        The number of rows appended.
+    """
     columns = [*RESULT_COLUMNS, *EXTRA_COLUMNS]
     rows = rows.reindex(columns=columns)
+    done = _done_keys(_read_results(path).reindex(columns=columns))  # older layouts: NaN keys
+    if done:
+        # compared as _read_results would read them back (label_fraction 1.0 -> "1")
+        as_read = rows[KEY].assign(label_fraction=[fmt_fraction(v) for v in rows["label_fraction"]])
+        keys = [tuple(str(v) for v in key) for key in as_read.itertuples(index=False)]
+        rows = rows[[key not in done for key in keys]]
+    if rows.empty:
+        return 0
+    n_new = len(rows)
     new = not path.is_file() or path.stat().st_size == 0
     if not new and pd.read_csv(path, nrows=0).columns.tolist() != columns:
         # a file of an older layout: rewrite it whole in the current columns
@@ -125,6 +148,7 @@ def _append(path: Path, rows: pd.DataFrame) -> None:
         rows.to_csv(path, mode="a", header=new, index=False)
     everything = _read_results(path)
     everything.to_json(path.with_suffix(".json"), orient="records", indent=1)
+    return n_new
 
 
 def _machine() -> dict:

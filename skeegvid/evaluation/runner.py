@@ -399,7 +399,9 @@ def run_benchmark(
             device=device,
             **run_caps,
         )
-        _append(csv, rows)
+        if not _append(csv, rows):
+            log(f"    {csv} already holds this run (another invocation wrote it): not appended")
+            continue
         first = rows.iloc[0]
         win = first["window_accuracy"]
         epochs_note = "".join(

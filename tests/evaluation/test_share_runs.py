@@ -85,3 +85,25 @@ def test_a_missing_destination_folder_is_made(tmp_path, share_runs):
 def test_a_missing_source_copies_nothing(tmp_path, share_runs):
     assert share_runs(tmp_path / "none", tmp_path / "b") == 0
     assert not (tmp_path / "b" / "results.csv").exists()
+
+
+def test_a_run_written_twice_counts_once(tmp_path):
+    # Two queues on one folder both planned the same run before either wrote it.
+    path = tmp_path / "results.csv"
+    assert _append(path, _run()) == 2
+    assert _append(path, _run(window_accuracy=0.1)) == 0  # the second result is dropped
+    assert _append(path, _run(seed=1)) == 2  # another run still goes in
+    frame = _read_results(path)
+    assert len(frame) == 4
+    assert set(frame.loc[frame["seed"] == 0, "window_accuracy"]) == {0.7}
+
+
+def test_a_file_that_already_holds_a_duplicate_is_read_once(tmp_path):
+    # files written before the check above: the duplicate is dropped on reading
+    path = tmp_path / "results.csv"
+    _append(path, _run())
+    columns = pd.read_csv(path, nrows=0).columns
+    _run().reindex(columns=columns).to_csv(path, mode="a", header=False, index=False)
+    raw = pd.read_csv(path)
+    assert len(raw) == 4
+    assert len(_read_results(path)) == 2
