@@ -113,7 +113,12 @@ def _done_keys(frame: pd.DataFrame) -> set[tuple[str, ...]]:
     """The :data:`KEY` of every run in ``frame``, as tuples of strings."""
     if frame.empty:
         return set()
-    return {tuple(str(v) for v in row) for row in frame[KEY].itertuples(index=False)}
+    return set(_keys(frame))
+
+
+def _keys(frame: pd.DataFrame) -> list[tuple[str, ...]]:
+    """The :data:`KEY` of each row of ``frame``, as tuples of strings (in row order)."""
+    return [tuple(str(v) for v in row) for row in frame[KEY].itertuples(index=False)]
 
 
 def _append(path: Path, rows: pd.DataFrame) -> int:
@@ -130,19 +135,19 @@ def _append(path: Path, rows: pd.DataFrame) -> int:
     """
     columns = [*RESULT_COLUMNS, *EXTRA_COLUMNS]
     rows = rows.reindex(columns=columns)
-    done = _done_keys(_read_results(path).reindex(columns=columns))  # older layouts: NaN keys
+    existing = _read_results(path).reindex(columns=columns)  # older layouts: NaN keys
+    done = _done_keys(existing)
     if done:
         # compared as _read_results would read them back (label_fraction 1.0 -> "1")
-        as_read = rows[KEY].assign(label_fraction=[fmt_fraction(v) for v in rows["label_fraction"]])
-        keys = [tuple(str(v) for v in key) for key in as_read.itertuples(index=False)]
-        rows = rows[[key not in done for key in keys]]
+        as_read = rows.assign(label_fraction=[fmt_fraction(v) for v in rows["label_fraction"]])
+        rows = rows[[key not in done for key in _keys(as_read)]]
     if rows.empty:
         return 0
     n_new = len(rows)
     new = not path.is_file() or path.stat().st_size == 0
     if not new and pd.read_csv(path, nrows=0).columns.tolist() != columns:
         # a file of an older layout: rewrite it whole in the current columns
-        rows = pd.concat([_read_results(path).reindex(columns=columns), rows])
+        rows = pd.concat([existing, rows])
         rows.to_csv(path, index=False)
     else:
         rows.to_csv(path, mode="a", header=new, index=False)
