@@ -266,6 +266,12 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument("--raise-errors", action="store_true", help="stop at the first failure")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="also print each fit's epoch log (both stages); changes no result",
+    )
     p.set_defaults(func=run_benchmark_cli)
     return p
 
@@ -330,6 +336,7 @@ def run_benchmark_cli(args: argparse.Namespace) -> int:
                 data_path=args.data,
                 estimator_params=_parse_params(getattr(args, "param", [])),
                 verbose=not args.quiet,
+                epoch_log=getattr(args, "verbose", False),
                 raise_errors=args.raise_errors,
             )
     csv = out / "results.csv"

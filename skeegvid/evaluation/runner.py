@@ -177,6 +177,7 @@ def run_benchmark(
     sfreq: float | None = None,
     estimator_params: dict | None = None,
     verbose: bool = True,
+    epoch_log: bool = False,
     raise_errors: bool = False,
 ) -> pd.DataFrame:
     """Run (or resume) a benchmark grid and append its rows to ``<out>/results.csv``.
@@ -222,7 +223,11 @@ def run_benchmark(
     estimator_params : dict, optional
         Extra :class:`~skeegvid.EEGVIDClassifier` parameters.
     verbose : bool
-        One line per run.
+        One line per run (on stderr).
+    epoch_log : bool
+        Also print every fit's epoch log (skorch's table for each stage, on
+        stdout): a leave-one-subject-out fit can run for half an hour.
+        Changes no result; ``verbose`` in ``estimator_params`` wins.
     raise_errors : bool
         Stop at the first failing run (default: log it to ``errors.log``,
         go on; it is retried on the next call).
@@ -308,6 +313,7 @@ def run_benchmark(
         if (name, protocol, run[0], run[1], str(run[2]), *run[3:8], str(run[8]), budget) not in done
     ]
     log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if verbose else (lambda msg: None)
+    fit_params = {**({"verbose": 1} if epoch_log else {}), **(estimator_params or {})}
     log(
         f"skeegvid benchmark: {len(plan)} runs, {len(plan) - len(todo)} already in {csv}, "
         f"{len(todo)} to go ({name}, {protocol}, budget {budget}: max_epochs "
@@ -364,7 +370,7 @@ def run_benchmark(
                 objective=FULL if objective == NA else objective,
                 grid_shape=grid,
                 **run_caps,
-                **(estimator_params or {}),
+                **fit_params,
             )
 
         kwargs = {

@@ -156,7 +156,7 @@ def test_cpu_budget_channel_scaling_and_ce_only_objective():
         make_estimator("eegnet", pretrain=True, seed=0, sfreq=250.0, objective="latent")
 
 
-def test_runner_records_epochs_and_runs_the_compute_matched_arm(tmp_path):
+def test_runner_records_epochs_and_runs_the_compute_matched_arm(tmp_path, capsys):
     data = _tiny_dataset(sfreq=100.0)  # above the 45 Hz low-pass; 2 windows per trial
     kw = dict(
         models="eegnet",
@@ -168,6 +168,7 @@ def test_runner_records_epochs_and_runs_the_compute_matched_arm(tmp_path):
         raise_errors=True,
     )
     frame = run_benchmark(data, "pooled", pretrain="all", **kw)
+    assert capsys.readouterr().out == ""  # no epoch log unless asked for
     runs = frame[frame.subject == "all"].set_index("pretrain")
     assert list(runs.index) == ["no", "yes", "matched"]
     tlp, matched = runs.loc["yes"], runs.loc["matched"]
@@ -178,3 +179,21 @@ def test_runner_records_epochs_and_runs_the_compute_matched_arm(tmp_path):
     assert matched.max_epochs == tlp.stage1_epochs + tlp.stage2_epochs == matched.stage2_epochs
     assert str(matched.hit_max_epochs) == "True" and matched.objective == "-"
     assert tlp.objective == "full"
+
+
+def test_cli_verbose_prints_both_stages_epoch_logs(tmp_path, monkeypatch, capsys):
+    data = _tiny_dataset(sfreq=100.0)
+    # the command line names a dataset; serve the tiny one in its place
+    monkeypatch.setattr(runner, "_resolve_dataset", lambda *args: (data, "tiny", 100.0, None))
+    args = build_parser().parse_args(
+        ["benchmark", "--models", "eegnet", "--pretrain", "yes", "--seeds", "0"]
+        + ["--max-epochs", "2", "--patience", "2", "--raise-errors", "-v"]
+        + ["--out", str(tmp_path)]
+    )
+    assert args.verbose
+    assert run_benchmark_cli(args) == 0
+    out = capsys.readouterr().out
+    # skorch's table, once per stage: a header and one row per epoch
+    assert out.count("train_loss") == 2
+    assert sum(line.split()[:1] in (["1"], ["2"]) for line in out.splitlines()) == 4
+    assert len(pd.read_csv(tmp_path / "results.csv").query("subject == 'all'")) == 1
