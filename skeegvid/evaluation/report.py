@@ -99,6 +99,32 @@ def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=group)
 
 
+def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """The seeds of one arm that enter its mean, and the table's "seeds" cell.
+
+    A subject-wise protocol's seed is the mean over its subjects (folds): a
+    seed that so far holds fewer subjects than the arm's most complete seed
+    would average other folds, so it is left out of the mean ± sd and named
+    in the cell (its folds still enter every paired statistic).
+    """
+    n_sub = group["n_subjects"] if "n_subjects" in group else pd.Series(np.nan, group.index)
+    if n_sub.isna().all():
+        return group, f"{len(group)}"
+    full = int(n_sub.max())
+    partial = group[n_sub < full]
+    cell = f"{len(group) - len(partial)} × {full} subj."
+    if len(partial):
+        cell += (
+            " (not in the mean: "
+            + ", ".join(
+                f"seed {seed}, {int(k)} subj."
+                for seed, k in zip(partial["seed"], partial["n_subjects"])
+            )
+            + ")"
+        )
+    return group[n_sub == full], cell
+
+
 def _paired(frame: pd.DataFrame, level: str) -> pd.DataFrame:
     """Stage 1 change per backbone and config: rows (yes - no) paired on seed and subject."""
     on = ["dataset", "protocol", "budget", "model", "seed", "subject"]
@@ -210,13 +236,13 @@ def make_report(results_csv, out_dir=None) -> Path:
                 "predictor": keys[3],
                 "objective": keys[4],
             }
-            n_sub = g["n_subjects"].max() if "n_subjects" in g else np.nan
+            g, seeds_cell = _complete_seeds(g)
             rows.append(
                 [
                     model,
                     {"yes": "yes", "no": "no", "matched": "no"}.get(pretrain, "–"),
                     _config(info),
-                    f"{len(g)}" + ("" if pd.isna(n_sub) else f" × {int(n_sub)} subj."),
+                    seeds_cell,
                     _pct(g["window_accuracy"]),
                     _pct(g["trial_accuracy"]),
                     study_reference(dataset, protocol, model, pretrain) or "–",

@@ -137,3 +137,23 @@ def test_training_table_counts_the_runs_whose_stage1_kept_its_first_epoch():
     assert "| 2 of 3 |" in tlp
     plain = next(line for line in table.splitlines() if "| deep4 | no |" in line)
     assert "| – |" in plain
+
+
+def test_a_subjectwise_seed_with_missing_folds_stays_out_of_the_mean(results_csv, tmp_path):
+    import pandas as pd
+
+    from .conftest import _row
+
+    frame = pd.read_csv(results_csv)
+    # seed 2 of the within-subject grid has run one of its two subjects so far,
+    # far below the others: averaging it would drag the arm's mean down
+    extra = [_row("within", "eegvid", arm, 2, "1", 0.40, 0.40) for arm in ("no", "yes")]
+    path = tmp_path / "partial.csv"
+    pd.concat([frame, pd.DataFrame(extra)], ignore_index=True).to_csv(path, index=False)
+    text = make_report(path, tmp_path / "report").read_text()
+    (tlp,) = _line(text, "| eegvid | yes |")
+    assert "| 2 × 2 subj. (not in the mean: seed 2, 1 subj.) |" in tlp
+    assert "66.00 ± 0.00" in tlp
+    # a complete grid reads as before
+    (plain,) = _line(make_report(results_csv, tmp_path / "full").read_text(), "| eegvid | no |")
+    assert "| 2 × 2 subj. |" in plain and "60.00 ± 0.00" in plain
