@@ -99,20 +99,31 @@ def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=group)
 
 
-def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
-    """The seeds of one arm that enter its mean, and the table's "seeds" cell.
+def _full_seeds(group: pd.DataFrame) -> pd.Series:
+    """Which seeds of one arm hold all its subjects (folds) so far (a boolean mask).
 
     A subject-wise protocol's seed is the mean over its subjects (folds): a
     seed that so far holds fewer subjects than the arm's most complete seed
-    would average other folds, so it is left out of the mean ± sd and named
-    in the cell (its folds still enter every paired statistic).
+    would average other folds, so it stays out of any mean over seeds (its
+    folds still enter every (seed, subject) paired statistic). Rows without a
+    subject count (pooled) are all full.
     """
     n_sub = group["n_subjects"] if "n_subjects" in group else pd.Series(np.nan, group.index)
     if n_sub.isna().all():
+        return pd.Series(True, group.index)
+    return n_sub == n_sub.max()
+
+
+def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """The seeds of one arm that enter its mean, and the table's "seeds" cell.
+
+    See :func:`_full_seeds`; the left-out seeds are named in the cell.
+    """
+    full = _full_seeds(group)
+    if "n_subjects" not in group or group["n_subjects"].isna().all():
         return group, f"{len(group)}"
-    full = int(n_sub.max())
-    partial = group[n_sub < full]
-    cell = f"{len(group) - len(partial)} × {full} subj."
+    partial = group[~full]
+    cell = f"{int(full.sum())} × {int(group['n_subjects'].max())} subj."
     if len(partial):
         cell += (
             " (not in the mean: "
@@ -122,7 +133,7 @@ def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
             )
             + ")"
         )
-    return group[n_sub == full], cell
+    return group[full], cell
 
 
 def _paired(frame: pd.DataFrame, level: str) -> pd.DataFrame:
@@ -140,7 +151,9 @@ def _paired(frame: pd.DataFrame, level: str) -> pd.DataFrame:
         sub = merged[(merged["subject"] != "all") & (merged["protocol"] != "pooled")]
         if len(sub):
             keys = [c for c in [*on, "lambda_cls", "predictor", "objective"] if c != "subject"]
-            sub = sub.groupby(keys, dropna=False)[["delta_window", "delta_trial"]].mean()
+            grouped = sub.groupby(keys, dropna=False)
+            sub = grouped[["delta_window", "delta_trial"]].mean()
+            sub["n_subjects"] = grouped["subject"].nunique()
             sub = sub.reset_index().assign(subject="mean")
         return pd.concat([per_seed_all, sub], ignore_index=True)
     return merged[merged["subject"] != "all"]
@@ -287,11 +300,19 @@ def make_report(results_csv, out_dir=None) -> Path:
                 ]
                 by_subject = s.groupby("subject")[["delta_window", "delta_trial"]].mean()
                 gain = study_gain(dataset, protocol, model)
+                # a seed with missing folds is listed, marked, but kept out of
+                # the mean and the seed count (as in the accuracy table)
+                g = g.sort_values("seed")
+                full = _full_seeds(g)
                 per_seed_txt = ", ".join(
-                    f"{v * 100:+.2f}"
-                    for v in g.sort_values("seed")["delta_window"]
-                    if np.isfinite(v)
+                    f"{row.delta_window * 100:+.2f}"
+                    if is_full
+                    else f"({row.delta_window * 100:+.2f}, seed {row.seed}: "
+                    f"{int(row.n_subjects)} subj., not in the mean)"
+                    for row, is_full in zip(g.itertuples(), full, strict=True)
+                    if np.isfinite(row.delta_window)
                 )
+                g = g[full]
                 rows.append(
                     [
                         model,
@@ -405,6 +426,7 @@ def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
         models = list(dict.fromkeys(g["model"]))
         for i, model in enumerate(models):
             m = g[g["model"] == model]
+            m = m[_full_seeds(m)]  # a seed with missing folds averages other folds
             for offset, lvl, color in [
                 (-0.15, "window", "tab:blue"),
                 (0.15, "trial", "tab:orange"),

@@ -154,6 +154,12 @@ def test_a_subjectwise_seed_with_missing_folds_stays_out_of_the_mean(results_csv
     (tlp,) = _line(text, "| eegvid | yes |")
     assert "| 2 × 2 subj. (not in the mean: seed 2, 1 subj.) |" in tlp
     assert "66.00 ± 0.00" in tlp
+    # the Stage 1 change table and the figure's bars treat it the same way:
+    # seed 2's change (0 points) is listed, marked, and not averaged in
+    change = text.split("### Stage 1 change")[-1]
+    (row,) = _line(change, "| eegvid | λ=0.1, rope |")
+    assert "+6.00 ± 0.00" in row and "| 2 of 2 |" in row
+    assert "+6.00, +6.00, (+0.00, seed 2: 1 subj., not in the mean)" in row
     # a complete grid reads as before
     (plain,) = _line(make_report(results_csv, tmp_path / "full").read_text(), "| eegvid | no |")
     assert "| 2 × 2 subj. |" in plain and "60.00 ± 0.00" in plain
