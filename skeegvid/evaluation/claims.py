@@ -5,7 +5,10 @@ the same seed, split and test subject, so that the only difference is the
 arm. For each claim and level (window, trial) it reports the mean paired
 difference with a 95 % percentile-bootstrap interval over the pairs, the
 Wilcoxon signed-rank p-value over the same pairs, and how many pairs are
-positive. A claim is **held** when the window-level interval lies above 0,
+positive. Beside it, at window level, the same statistics *by subject*: the
+paired difference averaged over seeds per test subject, so that a subject's
+seeds, which share its EEG and are not independent, count once. A claim is
+**held** when the window-level interval lies above 0,
 **not held** otherwise (with "opposite" when it lies below 0). A table tests
 many claims at once, so each also gets its Holm-adjusted window-level p over
 the table's claims; a claim held by its interval whose adjusted p is not below
@@ -29,7 +32,14 @@ import pandas as pd
 from .results import KEY, NA, select_rows
 from .study import study_gain
 
-__all__ = ["claim_rows", "claims_section", "holm", "paired_stats", "training_section"]
+__all__ = [
+    "claim_rows",
+    "claims_section",
+    "holm",
+    "pair_summary",
+    "paired_stats",
+    "training_section",
+]
 
 #: Columns that pair two runs.
 PAIR_ON = ["dataset", "protocol", "budget", "model", "seed", "subject"]
@@ -122,6 +132,28 @@ def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
     return merged
 
 
+def pair_summary(pairs: pd.DataFrame) -> dict:
+    """The statistics of one comparison from its paired rows (see :func:`_pairs`).
+
+    Parameters
+    ----------
+    pairs : DataFrame
+        One row per (seed, subject) with the ``window`` and ``trial`` differences.
+
+    Returns
+    -------
+    dict
+        ``window`` and ``trial``: :func:`paired_stats` over the (seed, subject)
+        pairs; ``subject``: :func:`paired_stats` of the window difference
+        averaged over seeds per subject (one value per subject).
+    """
+    return {
+        "window": paired_stats(pairs["window"]),
+        "trial": paired_stats(pairs["trial"]),
+        "subject": paired_stats(pairs.groupby("subject")["window"].mean()),
+    }
+
+
 def _tlp(frame, model, lam="0.1", pred="rope", objective="full"):
     return select_rows(
         frame, model=model, pretrain="yes", lambda_cls=lam, predictor=pred, objective=objective
@@ -149,15 +181,7 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
     def add(claim, model, a, b, study):
         pairs = _pairs(a, b)
         if len(pairs):
-            rows.append(
-                {
-                    "claim": claim,
-                    "model": model,
-                    "study": study,
-                    "window": paired_stats(pairs["window"]),
-                    "trial": paired_stats(pairs["trial"]),
-                }
-            )
+            rows.append({"claim": claim, "model": model, "study": study, **pair_summary(pairs)})
 
     for (dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
         for model in dict.fromkeys(block["model"]):
@@ -201,6 +225,13 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
                 add(f"RoPE beats {pred}", model, tlp, other, STUDY_TEXT["rope"])
     return rows
 
+
+#: How the report explains its by-subject column.
+BY_SUBJECT_TEXT = (
+    "*By subject*: the window Δ averaged over seeds per test subject, then the same "
+    "statistics over subjects; a subject's seeds share its EEG, so the pair-level p, "
+    "which counts them as independent, can be too small, and this column is the check."
+)
 
 #: Fewer pairs than this give no verdict: a bootstrap over one or two pairs is no interval.
 MIN_PAIRS = 3
@@ -252,16 +283,17 @@ def claims_section(frame: pd.DataFrame) -> list[str]:
         "two-sided Wilcoxon signed-rank p over the same pairs, and positive pairs k/n. "
         "Held = the window-level interval lies above 0. Holm p: the window-level p "
         f"adjusted for the {sum(np.isfinite(r['window']['p']) for r in rows)} tests of this "
-        "table; a held claim whose Holm p is not below 0.05 is marked so.",
+        "table; a held claim whose Holm p is not below 0.05 is marked so. " + BY_SUBJECT_TEXT,
         "",
         "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n | Holm p "
-        "| trial Δ [95 % CI], p, k/n | study |",
-        "|---|---|---|---|---|---|---|",
+        "| window by subject: Δ [95 % CI], p, k/n | trial Δ [95 % CI], p, k/n | study |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['claim']} | {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
-            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['trial'])} | {r['study']} |"
+            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} "
+            f"| {r['study']} |"
         )
     return [*lines, ""]
 

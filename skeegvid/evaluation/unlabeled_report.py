@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .claims import _fmt, _fmt_p, _pairs, _verdict, add_holm, paired_stats
+from .claims import BY_SUBJECT_TEXT, _fmt, _fmt_p, _pairs, _verdict, add_holm, pair_summary
 from .results import select_rows
 
 __all__ = ["plot_label_scarcity", "unlabeled_section"]
@@ -54,8 +54,8 @@ def comparison_rows(frame: pd.DataFrame) -> list[dict]:
     Returns
     -------
     list of dict
-        ``comparison``, ``model``, ``fraction`` and ``window`` / ``trial``
-        statistics from :func:`~skeegvid.evaluation.claims.paired_stats`.
+        ``comparison``, ``model``, ``fraction`` and the ``window`` / ``trial`` /
+        ``subject`` statistics of :func:`~skeegvid.evaluation.claims.pair_summary`.
     """
     out = []
     for (_dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
@@ -79,8 +79,7 @@ def comparison_rows(frame: pd.DataFrame) -> list[dict]:
                                 "comparison": name,
                                 "model": model,
                                 "fraction": frac,
-                                "window": paired_stats(p["window"]),
-                                "trial": paired_stats(p["trial"]),
+                                **pair_summary(p),
                             }
                         )
     return out
@@ -118,10 +117,20 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
     for (protocol, frac, model, arm, data), g in table.groupby(
         ["protocol", "label_fraction", "model", "pretrain", "stage1_data"], sort=True
     ):
-        per_seed = g.groupby("seed")[["window_accuracy", "trial_accuracy"]].mean() * 100
+        by_seed = g.groupby("seed")
+        per_seed = by_seed[["window_accuracy", "trial_accuracy"]].mean() * 100
+        # a subject-wise seed with missing folds would average other folds
+        n_subjects = by_seed["subject"].nunique()
+        full = n_subjects == n_subjects.max()
+        seeds = f"{int(full.sum())}" + (
+            f" (+{int((~full).sum())} with missing folds, not in the mean)"
+            if not full.all()
+            else ""
+        )
+        per_seed = per_seed[full]
         name = f"{arm}{' + test EEG' if data != 'train' else ''}"
         lines.append(
-            f"| {protocol} | {float(frac) * 100:g} % | {model} | {name} | {len(per_seed)} "
+            f"| {protocol} | {float(frac) * 100:g} % | {model} | {name} | {seeds} "
             f"| {_mean_sd(per_seed['window_accuracy'])} | {_mean_sd(per_seed['trial_accuracy'])} |"
         )
     rows = add_holm(comparison_rows(frame))
@@ -129,20 +138,22 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "",
         "Paired on (seed, subject), points, 95 % bootstrap interval, Wilcoxon p, k/n; "
         "held = the window interval lies above 0; Holm p: the window p adjusted for "
-        "this table's comparisons (a held one not below 0.05 after it is marked so).",
+        "this table's comparisons (a held one not below 0.05 after it is marked so). "
+        + BY_SUBJECT_TEXT,
         "",
         "| protocol | comparison | labelled | backbone | verdict (window) "
-        "| window Δ [95 % CI], p, k/n | Holm p | trial Δ [95 % CI], p, k/n |",
-        "|---|---|---|---|---|---|---|---|",
+        "| window Δ [95 % CI], p, k/n | Holm p | window by subject: Δ [95 % CI], p, k/n "
+        "| trial Δ [95 % CI], p, k/n |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['protocol']} | {r['comparison']} | {float(r['fraction']) * 100:g} % "
             f"| {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
-            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['trial'])} |"
+            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} |"
         )
     if not rows:
-        lines.append("| – | no paired runs yet | | | | | | |")
+        lines.append("| – | no paired runs yet | | | | | | | |")
     return [*lines, ""]
 
 

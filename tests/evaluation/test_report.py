@@ -69,6 +69,9 @@ def test_claims_report_paired_statistics(results_csv, tmp_path):
     # fixture: subject 1 deltas +0.05, -0.05, +0.02; subject 2 +0.01, +0.02, -0.01
     assert pooled["window"]["n"] == 6 and pooled["window"]["k"] == 4
     assert pooled["window"]["mean"] == pytest.approx(0.04 / 6)
+    # by subject: each subject's three seeds average to +0.02 / 3, and count once
+    assert pooled["subject"]["n"] == 2 and pooled["subject"]["k"] == 2
+    assert pooled["subject"]["mean"] == pytest.approx(0.04 / 6)
     text = make_report(results_csv, tmp_path).read_text()
     assert "The study's claims on these runs" in text
     assert "not held" in text  # the pooled fixture's interval spans 0
@@ -163,3 +166,57 @@ def test_a_subjectwise_seed_with_missing_folds_stays_out_of_the_mean(results_csv
     # a complete grid reads as before
     (plain,) = _line(make_report(results_csv, tmp_path / "full").read_text(), "| eegvid | no |")
     assert "| 2 × 2 subj. |" in plain and "60.00 ± 0.00" in plain
+
+
+def test_by_subject_statistics_count_a_subjects_seeds_once(tmp_path):
+    """Many seeds of few subjects: a small pair-level p, but no subject-level evidence."""
+    import pandas as pd
+
+    from skeegvid.evaluation.claims import claim_rows
+
+    from .conftest import _row
+
+    rows = []
+    for seed in range(10):
+        for subject, gain in (("1", 0.03), ("2", 0.02)):
+            rows.append(_row("loso", "eegnet", "no", seed, subject, 0.60, 0.60))
+            rows.append(_row("loso", "eegnet", "yes", seed, subject, 0.60 + gain, 0.60))
+    frame = pd.DataFrame(rows)
+    (claim,) = [r for r in claim_rows(frame) if r["claim"] == "Stage 1 helps (vs plain)"]
+    assert claim["window"]["n"] == 20 and claim["window"]["p"] < 0.001
+    by_subject = claim["subject"]
+    assert by_subject["n"] == 2 and by_subject["k"] == 2
+    assert by_subject["mean"] == pytest.approx(0.025)
+    assert by_subject["p"] == pytest.approx(0.5)  # two subjects: the smallest exact p
+
+
+def test_unlabeled_table_keeps_a_loso_seed_with_missing_folds_out_of_the_mean():
+    import pandas as pd
+
+    from skeegvid.evaluation.unlabeled_report import unlabeled_section
+
+    from .conftest import _row
+
+    rows = []
+    for seed, subjects in ((0, "123"), (1, "123"), (2, "1")):
+        for subject in subjects:
+            for pretrain, data, win in (("no", "train", 0.6), ("yes", "train+test", 0.7)):
+                win = 0.3 if seed == 2 else win  # seed 2's one fold is much worse
+                rows.append(
+                    _row(
+                        "loso",
+                        "eegnet",
+                        pretrain,
+                        seed,
+                        subject,
+                        win,
+                        win,
+                        stage1_data=data,
+                        label_fraction="1",
+                        objective="full",
+                    )
+                )
+    text = "\n".join(unlabeled_section(pd.DataFrame(rows)))
+    (line,) = [ln for ln in text.splitlines() if "| eegnet | yes + test EEG |" in ln]
+    assert "| 2 (+1 with missing folds, not in the mean) | 70.00 ± 0.00 |" in line
+    assert "window by subject" in text
