@@ -15,7 +15,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 RESULTS=benchmarks/results
-run() { skeegvid benchmark --dataset bciciv2b --threads 1 "$@"; }
+# STOP_BY=HH:MM: start no run expected to end after then (a session's end)
+run() { skeegvid benchmark --dataset bciciv2b --threads 1 ${STOP_BY:+--stop-by "$STOP_BY"} "$@"; }
 
 case "${1:-a}" in
 a)

@@ -20,7 +20,11 @@ export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 RESULTS=benchmarks/results
 SEEDS=${SEEDS:-0-4}
 MODELS=${MODELS:-eegnet,shallow}
-run() { skeegvid benchmark --dataset bciciv2b --budget cpu --threads 1 --models "$MODELS" "$@"; }
+# STOP_BY=HH:MM: start no run expected to end after then (a session's end)
+run() {
+    skeegvid benchmark --dataset bciciv2b --budget cpu --threads 1 --models "$MODELS" \
+        ${STOP_BY:+--stop-by "$STOP_BY"} "$@"
+}
 
 case "${1:-scarcity}" in
 scarcity)

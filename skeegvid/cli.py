@@ -263,6 +263,13 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         help="an estimator parameter for every run (repeatable), e.g. heads=full; "
         "use a separate --out: it is not part of the run key",
     )
+    p.add_argument(
+        "--stop-by",
+        default=None,
+        metavar="TIME",
+        help="start no run expected to end after TIME (HH:MM today, or an ISO date-time); "
+        "the expected duration is the median of the arm's latest runs in results.csv",
+    )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument("--raise-errors", action="store_true", help="stop at the first failure")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -337,6 +344,7 @@ def run_benchmark_cli(args: argparse.Namespace) -> int:
                 estimator_params=_parse_params(getattr(args, "param", [])),
                 verbose=not args.quiet,
                 epoch_log=getattr(args, "verbose", False),
+                stop_by=getattr(args, "stop_by", None),
                 raise_errors=args.raise_errors,
             )
     csv = out / "results.csv"

@@ -84,6 +84,7 @@ from .results import (
     fmt_fraction,
     select_rows,
 )
+from .schedule import parse_stop_by, too_late
 from .semisupervised import STAGE1_DATA, check_label_fraction
 
 __all__ = [
@@ -178,6 +179,7 @@ def run_benchmark(
     estimator_params: dict | None = None,
     verbose: bool = True,
     epoch_log: bool = False,
+    stop_by=None,
     raise_errors: bool = False,
 ) -> pd.DataFrame:
     """Run (or resume) a benchmark grid and append its rows to ``<out>/results.csv``.
@@ -228,6 +230,13 @@ def run_benchmark(
         Also print every fit's epoch log (skorch's table for each stage, on
         stdout): a leave-one-subject-out fit can run for half an hour.
         Changes no result; ``verbose`` in ``estimator_params`` wins.
+    stop_by : str or datetime, optional
+        Start no run expected to end after this time: ``"19:05"`` (today)
+        or an ISO date-time, for a session or a machine lent until then. A
+        run's expected duration is the median fit time of the latest five
+        runs of its arm in the results file; a run whose arm never ran starts
+        while the time has not passed. Skipped runs stay to do: the next call
+        resumes them (``skeegvid.evaluation.schedule``).
     raise_errors : bool
         Stop at the first failing run (default: log it to ``errors.log``,
         go on; it is retried on the next call).
@@ -242,6 +251,7 @@ def run_benchmark(
         Every row of ``results.csv`` (old and new).
     """
     check_choice("protocol", protocol, PROTOCOLS)
+    deadline = None if stop_by is None else parse_stop_by(stop_by)
     check_choice("pretrain", pretrain, ARMS)
     check_choice("budget", budget, BUDGETS)
     models = _parse_list(models) or list(DEFAULT_MODELS)
@@ -321,6 +331,7 @@ def run_benchmark(
     )
 
     func = PROTOCOLS[protocol]
+    not_started = 0
     for i, (model, mode, seed, lam, pred, objective, data, frac, fold) in enumerate(todo, 1):
         label = (
             f"[{i}/{len(todo)}] {protocol} {model} pretrain={mode}"
@@ -353,6 +364,18 @@ def run_benchmark(
             # every epoch runs (patience = the cap); the best validation epoch is restored
             run_caps = {"max_epochs": epochs, "patience": epochs}
             label += f" ({epochs} epochs)"
+        arm = {"model": model, "pretrain": mode, "stage1_data": data, "label_fraction": frac}
+        why = (
+            too_late(
+                _read_results(csv), deadline, dataset=name, protocol=protocol, budget=budget, **arm
+            )
+            if deadline
+            else None
+        )
+        if why:
+            log(f"{label}: not started ({why}).")
+            not_started += 1
+            continue
         log(label + " ...")
 
         def factory(
@@ -421,4 +444,6 @@ def run_benchmark(
             f"{first['trial_accuracy']:.4f}, fit {first['fit_time']:.1f} s{epochs_note}, "
             f"total {time.perf_counter() - start:.1f} s"
         )
+    if not_started:
+        log(f"{not_started} runs not started before the stop-by time: the next call resumes them.")
     return _read_results(csv)

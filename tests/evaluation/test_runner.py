@@ -90,15 +90,18 @@ def test_cli_parser_and_report_only(results_csv, tmp_path):
             str(results_csv.parent),
             "--device",
             "cuda",
+            "--stop-by",
+            "19:05",
             "--report-only",
         ]
     )
     assert args.func is run_benchmark_cli
-    assert (args.dataset, args.protocol, args.budget, args.device) == (
+    assert (args.dataset, args.protocol, args.budget, args.device, args.stop_by) == (
         "sim",
         "loso",
         "paper",
         "cuda",
+        "19:05",
     )
     assert args.func(args) == 0
     assert (results_csv.parent / "report.md").is_file()
@@ -197,3 +200,55 @@ def test_cli_verbose_prints_both_stages_epoch_logs(tmp_path, monkeypatch, capsys
     assert out.count("train_loss") == 2
     assert sum(line.split()[:1] in (["1"], ["2"]) for line in out.splitlines()) == 4
     assert len(pd.read_csv(tmp_path / "results.csv").query("subject == 'all'")) == 1
+
+
+def test_parse_stop_by_reads_a_clock_time_or_an_iso_time():
+    from datetime import datetime
+
+    from skeegvid.evaluation.runner import parse_stop_by
+
+    now = datetime(2026, 12, 17, 18, 0)
+    assert parse_stop_by("19:05", now=now) == datetime(2026, 12, 17, 19, 5)
+    assert parse_stop_by("2026-12-18T07:30", now=now) == datetime(2026, 12, 18, 7, 30)
+    with pytest.raises(ValueError, match="already passed today"):
+        parse_stop_by("17:59", now=now)
+    with pytest.raises(ValueError, match="'soon' is not a time"):
+        parse_stop_by("soon", now=now)
+
+
+def test_stop_by_starts_no_run_that_would_end_after_it(tmp_path, monkeypatch, capsys):
+    from datetime import datetime, timedelta
+
+    data = _tiny_dataset()
+    kw = dict(models="tsrl", out=tmp_path, verbose=True, raise_errors=True)
+    run_benchmark(data, "pooled", seeds="0", **kw)
+    csv = tmp_path / "results.csv"
+    frame = pd.read_csv(csv, keep_default_na=False)  # "n/a" (the anchors' arm) stays
+    frame["fit_time"] = 7200.0  # as if each tsrl fit took two hours
+    frame.to_csv(csv, index=False)
+
+    fitted = []
+    real = runner.PROTOCOLS["pooled"]
+
+    def counting(loaded, factory, **kwargs):
+        fitted.append((kwargs["model_name"], kwargs["seeds"]))
+        return real(loaded, factory, **kwargs)
+
+    monkeypatch.setitem(runner.PROTOCOLS, "pooled", counting)
+    capsys.readouterr()
+    soon = datetime.now() + timedelta(hours=1)
+    # tsrl seeds 1-2 would take 2 h each: not started; csp never ran: it starts
+    run_benchmark(data, "pooled", seeds="0-2", stop_by=soon, **{**kw, "models": "tsrl,csp"})
+    assert fitted == [("csp", [0]), ("csp", [1]), ("csp", [2])]
+    err = capsys.readouterr().err
+    assert "tsrl pretrain=n/a seed=1: not started (stop-by" in err and "expected 120 min" in err
+    assert "2 runs not started before the stop-by time" in err
+    # with time to spare they run, from where the file stopped
+    fitted.clear()
+    later = datetime.now() + timedelta(hours=3)
+    run_benchmark(data, "pooled", seeds="0-2", stop_by=later, **kw)
+    assert fitted == [("tsrl", [1]), ("tsrl", [2])]
+    # a stop-by time already passed starts nothing, measured or not
+    fitted.clear()
+    run_benchmark(data, "pooled", seeds="3", stop_by=datetime.now(), **{**kw, "models": "csp"})
+    assert fitted == []

@@ -1,0 +1,111 @@
+"""When a benchmark run may start: the stop-by time and a run's expected duration.
+
+``skeegvid benchmark --stop-by 19:05`` starts no run expected to end after
+19:05, so a queue stops before a session or a lent machine ends instead of
+losing a half-fitted run (the next call resumes the runs it skipped). A run's
+expected duration is measured, not guessed: the median fit time of the latest
+runs of its arm in the results file, which follow the machine it runs on.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+import pandas as pd
+
+from .results import KEY, select_rows
+
+__all__ = ["RECENT_RUNS", "expected_seconds", "parse_stop_by", "too_late"]
+
+#: How many of an arm's latest runs estimate its next one's duration (the machine may change).
+RECENT_RUNS = 5
+
+
+def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
+    """The time after which no run may end, from ``"HH:MM"``, an ISO date-time or a datetime.
+
+    Parameters
+    ----------
+    value : str or datetime
+        ``"19:05"`` (today, local time), ``"2026-12-17T19:05"`` or a
+        :class:`~datetime.datetime` (naive = local time).
+    now : datetime, optional
+        The current local time (default :meth:`datetime.now`).
+
+    Returns
+    -------
+    datetime
+        Naive, local time.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a time, or ``"HH:MM"`` has already passed today.
+    """
+    now = now or datetime.now()
+    if isinstance(value, datetime):
+        # an aware time is converted to local time, then compared with naive local times
+        return value.astimezone().replace(tzinfo=None) if value.tzinfo else value
+    text = str(value).strip()
+    clock = None
+    try:
+        moment = datetime.fromisoformat(text)
+    except ValueError:
+        try:
+            clock = datetime.strptime(text, "%H:%M")
+        except ValueError:
+            raise ValueError(
+                f"stop_by={value!r} is not a time: give HH:MM (today) or an ISO date-time, "
+                "e.g. 19:05 or 2026-12-17T19:05."
+            ) from None
+    if clock is None:
+        return parse_stop_by(moment, now=now)
+    moment = now.replace(hour=clock.hour, minute=clock.minute, second=0, microsecond=0)
+    if moment <= now:
+        raise ValueError(
+            f"stop_by={value!r} has already passed today ({now:%H:%M}); give an ISO "
+            "date-time for another day."
+        )
+    return moment
+
+
+def expected_seconds(frame: pd.DataFrame, **arm) -> float | None:
+    """The median fit time of the arm's latest :data:`RECENT_RUNS` runs (None if it never ran).
+
+    ``arm`` selects the runs (dataset, protocol, model, pretrain, stage1_data,
+    label_fraction, budget); a pooled run's rows (overall and per subject)
+    share one fit, so runs are counted once.
+    """
+    if frame.empty:
+        return None
+    rows = select_rows(frame, **arm).dropna(subset=["fit_time"])
+    rows = rows.drop_duplicates(subset=[k for k in KEY if k in rows])
+    if rows.empty:
+        return None
+    return float(rows["fit_time"].tail(RECENT_RUNS).median())
+
+
+def too_late(frame: pd.DataFrame, deadline: datetime, **arm) -> str | None:
+    """Why a run of ``arm`` must not start before ``deadline`` (None: it may start).
+
+    Parameters
+    ----------
+    frame : DataFrame
+        The results file so far.
+    deadline : datetime
+        From :func:`parse_stop_by` (naive local time).
+    **arm
+        The run's arm, as for :func:`expected_seconds`.
+
+    Returns
+    -------
+    str or None
+        The reason, for the log: the time has passed, or the run is expected
+        to end after it.
+    """
+    left = (deadline - datetime.now()).total_seconds()
+    expected = expected_seconds(frame, **arm)
+    if left > 0 and (expected is None or expected <= left):
+        return None
+    why = "" if expected is None else f", expected {expected / 60:.0f} min"
+    return f"stop-by {deadline:%Y-%m-%d %H:%M}{why}"
