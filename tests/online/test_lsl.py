@@ -52,11 +52,12 @@ def test_dropped_and_delayed_chunks_and_a_stopped_stream(eegvid):
 
     name, outlet = _outlet()
     x = continuous(4.0).T  # (n_samples, n_chans)
-    ts0 = time.time()
 
-    # timeout well above the 0.8-s delay, so that a pushing thread oversleeping on
-    # a loaded machine is not taken for a stopped stream
-    decoder = OnlineDecoder(eegvid[0], name, marker_stream=None, timeout=3.0, stall_warning=0.5)
+    # The delay is far above stall_warning, so that a decoder loop starved of CPU
+    # still sees the stall (a 0.8-s delay went unseen while two benchmark
+    # processes held both cores); the timeout is far above the delay, so that a
+    # pushing thread oversleeping is not taken for a stopped stream.
+    decoder = OnlineDecoder(eegvid[0], name, marker_stream=None, timeout=5.0, stall_warning=0.3)
     ts0 = __import__("mne_lsl").lsl.local_clock()
 
     def push():
@@ -64,7 +65,7 @@ def test_dropped_and_delayed_chunks_and_a_stopped_stream(eegvid):
             if i == 10:
                 continue  # a dropped chunk: its 8 samples never arrive
             if i == 20:
-                time.sleep(0.8)  # a delayed chunk: nothing for 0.8 s, then it comes
+                time.sleep(2.0)  # a delayed chunk: nothing for 2 s, then it comes
             stamps = ts0 + np.arange(pos, min(pos + 8, len(x))) / SFREQ
             outlet.push_chunk(np.ascontiguousarray(x[pos : pos + 8]), stamps)
             time.sleep(0.01)
@@ -79,7 +80,7 @@ def test_dropped_and_delayed_chunks_and_a_stopped_stream(eegvid):
     thread.join()
     messages = " | ".join(str(w.message) for w in caught)
     assert "8 samples" in messages and "dropped a chunk" in messages
-    assert "sent no samples for" in messages and "resumed" in messages
+    assert "(delayed?)" in messages and "resumed after" in messages
     assert "the stream stopped" in decoder.stop_reason
     assert [d.start for d in out] == [0, 64, 128, 192]  # every window, in its place
     assert sum(d.n_filled for d in out) == 8
