@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .claims import claims_section, training_section
-from .results import NA, _read_results
+from .results import NA, _read_results, full_seeds
 from .study import study_gain, study_reference
 from .unlabeled_report import _is_study, plot_label_scarcity, unlabeled_section
 
@@ -99,27 +99,12 @@ def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=group)
 
 
-def _full_seeds(group: pd.DataFrame) -> pd.Series:
-    """Which seeds of one arm hold all its subjects (folds) so far (a boolean mask).
-
-    A subject-wise protocol's seed is the mean over its subjects (folds): a
-    seed that so far holds fewer subjects than the arm's most complete seed
-    would average other folds, so it stays out of any mean over seeds (its
-    folds still enter every (seed, subject) paired statistic). Rows without a
-    subject count (pooled) are all full.
-    """
-    n_sub = group["n_subjects"] if "n_subjects" in group else pd.Series(np.nan, group.index)
-    if n_sub.isna().all():
-        return pd.Series(True, group.index)
-    return n_sub == n_sub.max()
-
-
 def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     """The seeds of one arm that enter its mean, and the table's "seeds" cell.
 
-    See :func:`_full_seeds`; the left-out seeds are named in the cell.
+    See :func:`~skeegvid.evaluation.results.full_seeds`; the left-out seeds are named in the cell.
     """
-    full = _full_seeds(group)
+    full = full_seeds(group)
     if "n_subjects" not in group or group["n_subjects"].isna().all():
         return group, f"{len(group)}"
     partial = group[~full]
@@ -303,7 +288,7 @@ def make_report(results_csv, out_dir=None) -> Path:
                 # a seed with missing folds is listed, marked, but kept out of
                 # the mean and the seed count (as in the accuracy table)
                 g = g.sort_values("seed")
-                full = _full_seeds(g)
+                full = full_seeds(g)
                 per_seed_txt = ", ".join(
                     f"{row.delta_window * 100:+.2f}"
                     if is_full
@@ -426,7 +411,7 @@ def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
         models = list(dict.fromkeys(g["model"]))
         for i, model in enumerate(models):
             m = g[g["model"] == model]
-            m = m[_full_seeds(m)]  # a seed with missing folds averages other folds
+            m = m[full_seeds(m)]  # a seed with missing folds averages other folds
             for offset, lvl, color in [
                 (-0.15, "window", "tab:blue"),
                 (0.15, "trial", "tab:orange"),

@@ -17,11 +17,12 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from .protocols import RESULT_COLUMNS
 
-__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES", "fmt_fraction"]
+__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES", "fmt_fraction", "full_seeds"]
 
 #: The columns that identify one run (a finished run is skipped on resume).
 KEY = [
@@ -185,3 +186,18 @@ def _log_invocation(path: Path, fields: dict) -> None:
     }
     with open(path, "a") as fh:
         fh.write(json.dumps(record) + "\n")
+
+
+def full_seeds(group: pd.DataFrame) -> pd.Series:
+    """Which seeds of one arm hold all its subjects (folds) so far (a boolean mask).
+
+    A subject-wise protocol's seed is the mean over its subjects (folds): a
+    seed that so far holds fewer subjects than the arm's most complete seed
+    would average other folds, so it stays out of any mean over seeds (its
+    folds still enter every (seed, subject) paired statistic). Rows without a
+    subject count (pooled) are all full.
+    """
+    n_sub = group["n_subjects"] if "n_subjects" in group else pd.Series(np.nan, group.index)
+    if n_sub.isna().all():
+        return pd.Series(True, group.index)
+    return n_sub == n_sub.max()

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from .claims import BY_SUBJECT_TEXT, _fmt, _fmt_p, _pairs, _verdict, add_holm, pair_summary
-from .results import select_rows
+from .results import full_seeds, select_rows
 
 __all__ = ["plot_label_scarcity", "unlabeled_section"]
 
@@ -121,7 +121,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         per_seed = by_seed[["window_accuracy", "trial_accuracy"]].mean() * 100
         # a subject-wise seed with missing folds would average other folds
         n_subjects = by_seed["subject"].nunique()
-        full = n_subjects == n_subjects.max()
+        full = full_seeds(pd.DataFrame({"n_subjects": n_subjects}))
         seeds = f"{int(full.sum())}" + (
             f" (+{int((~full).sum())} with missing folds, not in the mean)"
             if not full.all()
