@@ -166,6 +166,12 @@ def _mean_sd(values) -> str:
     return f"{values.mean():.2f}{sd}"
 
 
+def _seeds_label(counts) -> str:
+    """The legend's seed count: ``3 seeds``, or ``3–5 seeds`` where the points differ."""
+    low, high = int(min(counts)), int(max(counts))
+    return f"{low} seeds" if low == high else f"{low}–{high} seeds"
+
+
 def plot_label_scarcity(frame: pd.DataFrame, path) -> Path | None:
     """Window accuracy against the fraction of labelled training trials, per backbone.
 
@@ -210,7 +216,7 @@ def plot_label_scarcity(frame: pd.DataFrame, path) -> Path | None:
                 yerr=stats["std"].fillna(0),
                 marker="o",
                 capsize=3,
-                label=f"{label} (n={int(stats['count'].min())})",
+                label=f"{label} ({_seeds_label(stats['count'])})",
             )
         ax.set_xscale("log")
         ax.set_xticks([10, 25, 50, 100], ["10", "25", "50", "100"])

@@ -224,3 +224,10 @@ def test_old_results_files_read_as_the_study_setting(tmp_path):
     _append(path, frame.assign(seed=1, label_fraction="0.5"))
     both = _read_results(path)
     assert both.seed.tolist() == [0, 1] and both.label_fraction.tolist() == ["1", "0.5"]
+
+
+def test_scarcity_legend_gives_the_range_of_seeds_where_the_points_differ():
+    from skeegvid.evaluation.unlabeled_report import _seeds_label
+
+    assert _seeds_label([3, 3, 3]) == "3 seeds"
+    assert _seeds_label([3, 3, 5]) == "3–5 seeds"  # the 100 % point has the study grid's 5
