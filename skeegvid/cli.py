@@ -267,8 +267,9 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         "--stop-by",
         default=None,
         metavar="TIME",
-        help="start no run expected to end after TIME (HH:MM today, or an ISO date-time); "
-        "the expected duration is the median of the arm's latest runs in results.csv",
+        help="start no run expected to end after TIME (HH:MM: its next time, tomorrow once "
+        "passed; or an ISO date-time); the expected duration is the median of the arm's "
+        "latest runs in results.csv",
     )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument("--raise-errors", action="store_true", help="stop at the first failure")

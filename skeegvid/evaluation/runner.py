@@ -327,7 +327,8 @@ def run_benchmark(
     log(
         f"skeegvid benchmark: {len(plan)} runs, {len(plan) - len(todo)} already in {csv}, "
         f"{len(todo)} to go ({name}, {protocol}, budget {budget}: max_epochs "
-        f"{caps['max_epochs']}, patience {caps['patience']})."
+        f"{caps['max_epochs']}, patience {caps['patience']}"
+        + (f"; stop-by {deadline:%Y-%m-%d %H:%M})." if deadline else ").")
     )
 
     func = PROTOCOLS[protocol]

@@ -9,7 +9,7 @@ runs of its arm in the results file, which follow the machine it runs on.
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import datetime, timedelta
 
 import pandas as pd
 
@@ -27,8 +27,10 @@ def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
     Parameters
     ----------
     value : str or datetime
-        ``"19:05"`` (today, local time), ``"2026-12-17T19:05"`` or a
-        :class:`~datetime.datetime` (naive = local time).
+        ``"19:05"`` (the next time the clock reads 19:05: today, or tomorrow
+        once it has passed, as ``shutdown 19:05`` reads it), an ISO date-time
+        such as ``"2026-12-17T19:05"``, or a :class:`~datetime.datetime`
+        (naive = local time).
     now : datetime, optional
         The current local time (default :meth:`datetime.now`).
 
@@ -40,7 +42,7 @@ def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
     Raises
     ------
     ValueError
-        If ``value`` is not a time, or ``"HH:MM"`` has already passed today.
+        If ``value`` is not a time.
     """
     now = now or datetime.now()
     if isinstance(value, datetime):
@@ -55,18 +57,14 @@ def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
             clock = datetime.strptime(text, "%H:%M")
         except ValueError:
             raise ValueError(
-                f"stop_by={value!r} is not a time: give HH:MM (today) or an ISO date-time, "
+                f"stop_by={value!r} is not a time: give HH:MM or an ISO date-time, "
                 "e.g. 19:05 or 2026-12-17T19:05."
             ) from None
     if clock is None:
         return parse_stop_by(moment, now=now)
     moment = now.replace(hour=clock.hour, minute=clock.minute, second=0, microsecond=0)
-    if moment <= now:
-        raise ValueError(
-            f"stop_by={value!r} has already passed today ({now:%H:%M}); give an ISO "
-            "date-time for another day."
-        )
-    return moment
+    # a queue started at 22:30 with --stop-by 00:55 means tonight, not an error
+    return moment if moment > now else moment + timedelta(days=1)
 
 
 def expected_seconds(frame: pd.DataFrame, **arm) -> float | None:

@@ -210,8 +210,9 @@ def test_parse_stop_by_reads_a_clock_time_or_an_iso_time():
     now = datetime(2026, 12, 17, 18, 0)
     assert parse_stop_by("19:05", now=now) == datetime(2026, 12, 17, 19, 5)
     assert parse_stop_by("2026-12-18T07:30", now=now) == datetime(2026, 12, 18, 7, 30)
-    with pytest.raises(ValueError, match="already passed today"):
-        parse_stop_by("17:59", now=now)
+    # a clock time already passed today means tomorrow (a queue started before midnight)
+    assert parse_stop_by("17:59", now=now) == datetime(2026, 12, 18, 17, 59)
+    assert parse_stop_by("00:55", now=datetime(2026, 12, 31, 22, 24)) == datetime(2027, 1, 1, 0, 55)
     with pytest.raises(ValueError, match="'soon' is not a time"):
         parse_stop_by("soon", now=now)
 
@@ -243,6 +244,7 @@ def test_stop_by_starts_no_run_that_would_end_after_it(tmp_path, monkeypatch, ca
     err = capsys.readouterr().err
     assert "tsrl pretrain=n/a seed=1: not started (stop-by" in err and "expected 120 min" in err
     assert "2 runs not started before the stop-by time" in err
+    assert f"stop-by {soon:%Y-%m-%d %H:%M})." in err.splitlines()[0]
     # with time to spare they run, from where the file stopped
     fitted.clear()
     later = datetime.now() + timedelta(hours=3)
