@@ -12,7 +12,8 @@ seeds, which share its EEG and are not independent, count once. A claim is
 **not held** otherwise (with "opposite" when it lies below 0). A table tests
 many claims at once, so each also gets its Holm-adjusted window-level p over
 the table's claims; a claim held by its interval whose adjusted p is not below
-0.05 is marked "not after Holm".
+0.05 is marked "not after Holm", and one whose by-subject interval does not
+lie above 0 is marked "not by subject".
 
 The claims (method §11):
 
@@ -237,25 +238,30 @@ BY_SUBJECT_TEXT = (
 MIN_PAIRS = 3
 
 
-def _verdict(stats: dict) -> str:
+def _verdict(stats: dict, by_subject: dict | None = None) -> str:
     """Held / not held from the interval; a held claim is qualified by its Holm p.
 
     Without a Holm p (:func:`add_holm` not run) the raw p qualifies it
-    instead: a missing value must never read as significant.
+    instead: a missing value must never read as significant. With
+    ``by_subject`` (the same statistics over per-subject means), a held claim
+    whose by-subject interval does not lie above 0 is marked "not by subject":
+    its pairs' dependence within a subject may be what holds it.
     """
     if not np.isfinite(stats["low"]):
         return "–"
     if stats["n"] < MIN_PAIRS:
         return f"– ({stats['n']} pair{'s' if stats['n'] != 1 else ''}: too few)"
-    if stats["low"] > 0:
-        if "p_holm" not in stats:
-            return "**held**" if stats["p"] < 0.05 else "**held** (p ≥ 0.05)"
-        if not stats["p_holm"] < 0.05:
-            return "**held** (not after Holm)"
-        return "**held**"
     if stats["high"] < 0:
         return "**not held** (opposite)"
-    return "**not held** (interval spans 0)"
+    if not stats["low"] > 0:
+        return "**not held** (interval spans 0)"
+    if "p_holm" not in stats:
+        caveats = [] if stats["p"] < 0.05 else ["p ≥ 0.05"]
+    else:
+        caveats = [] if stats["p_holm"] < 0.05 else ["not after Holm"]
+    if by_subject is not None and by_subject["n"] >= MIN_PAIRS and not by_subject["low"] > 0:
+        caveats.append("not by subject")
+    return "**held**" + (f" ({'; '.join(caveats)})" if caveats else "")
 
 
 def _fmt_p(p: float) -> str:
@@ -283,7 +289,8 @@ def claims_section(frame: pd.DataFrame) -> list[str]:
         "two-sided Wilcoxon signed-rank p over the same pairs, and positive pairs k/n. "
         "Held = the window-level interval lies above 0. Holm p: the window-level p "
         f"adjusted for the {sum(np.isfinite(r['window']['p']) for r in rows)} tests of this "
-        "table; a held claim whose Holm p is not below 0.05 is marked so. " + BY_SUBJECT_TEXT,
+        "table; a held claim whose Holm p is not below 0.05 is marked so, and one whose "
+        'by-subject interval does not lie above 0 is marked "not by subject". ' + BY_SUBJECT_TEXT,
         "",
         "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n | Holm p "
         "| window by subject: Δ [95 % CI], p, k/n | trial Δ [95 % CI], p, k/n | study |",
@@ -291,7 +298,8 @@ def claims_section(frame: pd.DataFrame) -> list[str]:
     ]
     for r in rows:
         lines.append(
-            f"| {r['claim']} | {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
+            f"| {r['claim']} | {r['model']} | {_verdict(r['window'], r['subject'])} "
+            f"| {_fmt(r['window'])} "
             f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} "
             f"| {r['study']} |"
         )

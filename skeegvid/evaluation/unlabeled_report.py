@@ -138,7 +138,8 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "",
         "Paired on (seed, subject), points, 95 % bootstrap interval, Wilcoxon p, k/n; "
         "held = the window interval lies above 0; Holm p: the window p adjusted for "
-        "this table's comparisons (a held one not below 0.05 after it is marked so). "
+        "this table's comparisons (a held one not below 0.05 after it is marked so, "
+        'and one whose by-subject interval does not lie above 0, "not by subject"). '
         + BY_SUBJECT_TEXT,
         "",
         "| protocol | comparison | labelled | backbone | verdict (window) "
@@ -149,7 +150,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
     for r in rows:
         lines.append(
             f"| {r['protocol']} | {r['comparison']} | {float(r['fraction']) * 100:g} % "
-            f"| {r['model']} | {_verdict(r['window'])} | {_fmt(r['window'])} "
+            f"| {r['model']} | {_verdict(r['window'], r['subject'])} | {_fmt(r['window'])} "
             f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} |"
         )
     if not rows:

@@ -110,6 +110,25 @@ def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     assert _verdict({**held, "n": 2}) == "– (2 pairs: too few)"
 
 
+def test_a_claim_held_by_its_pairs_but_not_by_subject_is_marked():
+    from skeegvid.evaluation.claims import _verdict, paired_stats
+
+    # nine subjects x five seeds: one subject's big gain, repeated over its seeds,
+    # holds the pair-level interval; over subjects it is one gain in nine
+    per_subject = np.array([3.0] + [-0.05] * 8) + np.linspace(-0.02, 0.02, 9)
+    deltas = np.tile(per_subject, 5) + np.repeat(np.linspace(-0.01, 0.01, 5), 9)
+    pairs = paired_stats(deltas)
+    by_subject = paired_stats(deltas.reshape(5, 9).mean(axis=0))
+    assert pairs["low"] > 0 and not by_subject["low"] > 0
+    assert _verdict({**pairs, "p_holm": 0.01}, by_subject) == "**held** (not by subject)"
+    assert _verdict({**pairs, "p_holm": 0.2}, by_subject) == (
+        "**held** (not after Holm; not by subject)"
+    )
+    # a by-subject interval above 0 adds nothing; too few subjects give no check
+    assert _verdict({**pairs, "p_holm": 0.01}, {**by_subject, "low": 0.1}) == "**held**"
+    assert _verdict({**pairs, "p_holm": 0.01}, {**by_subject, "n": 2}) == "**held**"
+
+
 def test_training_table_counts_the_runs_whose_stage1_kept_its_first_epoch():
     import pandas as pd
 
