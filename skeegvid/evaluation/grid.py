@@ -7,9 +7,20 @@ loops over the grid.
 
 from __future__ import annotations
 
-from .results import FULL, OBJECTIVES
+from collections.abc import Iterator
+from itertools import product
 
-__all__ = ["ANCHORS", "ARMS", "BUDGETS", "DEFAULT_MODELS", "NETWORKS", "make_estimator"]
+from .results import FULL, NA, OBJECTIVES, _fmt_lambda
+
+__all__ = [
+    "ANCHORS",
+    "ARMS",
+    "BUDGETS",
+    "DEFAULT_MODELS",
+    "NETWORKS",
+    "make_estimator",
+    "plan_runs",
+]
 
 #: Benchmark model name -> backbone name accepted by the estimators.
 NETWORKS = {
@@ -38,6 +49,35 @@ ARMS = {
     "matched": ("matched",),
     "all": ("no", "yes", "matched"),
 }
+
+
+# -- runs --------------------------------------------------------------------------------
+def plan_runs(
+    models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds
+) -> Iterator[tuple]:
+    """The grid's runs in the order they run.
+
+    Per seed, model, fold and label fraction: the plain run, its Stage 1
+    variants, then the compute-matched plain run (which reads the first Stage 1
+    variant's epochs from the results file, so it must come after it).
+
+    Yields
+    ------
+    tuple
+        ``(model, arm, seed, lambda_cls, predictor, objective, stage1_data,
+        label_fraction, fold)``; ``"n/a"`` fills what an arm does not have.
+    """
+    for seed, model, fold, frac in product(seeds, models, folds, fractions):
+        if model in ANCHORS:
+            yield model, "n/a", seed, NA, NA, NA, "train", frac, fold
+            continue
+        for arm in ARMS[pretrain]:
+            if arm in ("no", "matched"):
+                # the plain arms have no Stage 1: one run, on the training trials
+                yield model, arm, seed, NA, NA, NA, "train", frac, fold
+                continue
+            for lam, pred, objective, data in product(lambdas, predictors, objectives, stage1_data):
+                yield model, "yes", seed, _fmt_lambda(lam), pred, objective, data, frac, fold
 
 
 # -- estimators ------------------------------------------------------------------------

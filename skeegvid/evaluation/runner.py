@@ -70,6 +70,7 @@ from .grid import (
     _parse_list,
     check_choice,
     make_estimator,
+    plan_runs,
 )
 from .protocols import leave_one_subject_out, pooled_cross_session, within_subject
 from .results import (
@@ -107,43 +108,6 @@ PROTOCOLS = {
 
 
 # -- runner --------------------------------------------------------------------------
-def _plan(models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds):
-    """Runs in order: per seed, model, fold and label fraction, the plain run, its Stage 1
-    variants, then the compute-matched plain run (which needs the first Stage 1 variant's
-    epochs).
-
-    Yields ``(model, arm, seed, lambda_cls, predictor, objective, stage1_data,
-    label_fraction, fold)``.
-    """
-    for seed in seeds:
-        for model in models:
-            for fold in folds:
-                for frac in fractions:
-                    if model in ANCHORS:
-                        yield model, "n/a", seed, NA, NA, NA, "train", frac, fold
-                        continue
-                    for arm in ARMS[pretrain]:
-                        if arm in ("no", "matched"):
-                            yield model, arm, seed, NA, NA, NA, "train", frac, fold
-                            continue
-                        for lam in lambdas:
-                            for pred in predictors:
-                                for objective in objectives:
-                                    for data in stage1_data:
-                                        lam_ = _fmt_lambda(lam)
-                                        yield (
-                                            model,
-                                            "yes",
-                                            seed,
-                                            lam_,
-                                            pred,
-                                            objective,
-                                            data,
-                                            frac,
-                                            fold,
-                                        )
-
-
 def _matched_epochs(csv: Path, key: dict) -> int | None:
     """Stage 1 + Stage 2 epochs of the paired Stage 1 run in ``csv`` (None if not there)."""
     frame = _read_results(csv)
@@ -313,7 +277,7 @@ def run_benchmark(
 
     done = _done_keys(_read_results(csv))
     plan = list(
-        _plan(
+        plan_runs(
             models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds
         )
     )

@@ -254,3 +254,32 @@ def test_stop_by_starts_no_run_that_would_end_after_it(tmp_path, monkeypatch, ca
     fitted.clear()
     run_benchmark(data, "pooled", seeds="3", stop_by=datetime.now(), **{**kw, "models": "csp"})
     assert fitted == []
+
+
+def test_plan_runs_puts_each_compute_matched_run_after_its_stage1_run():
+    from skeegvid.evaluation.grid import plan_runs
+
+    plan = list(
+        plan_runs(
+            ["eegnet", "tsrl"], "all", [0], [0.1, 0.0], ["rope"], ["full"], ["train"], ["1"], [1, 2]
+        )
+    )
+    eegnet = [run[:2] + run[3:4] + run[8:] for run in plan if run[0] == "eegnet"]
+    # per fold: plain, the Stage 1 variants (lambda_cls as results.csv writes it; "-" for
+    # none), then the compute-matched run, which reads its paired Stage 1 run's epochs
+    assert eegnet == [
+        ("eegnet", "no", "-", 1),
+        ("eegnet", "yes", "0.1", 1),
+        ("eegnet", "yes", "0", 1),
+        ("eegnet", "matched", "-", 1),
+    ] + [
+        ("eegnet", "no", "-", 2),
+        ("eegnet", "yes", "0.1", 2),
+        ("eegnet", "yes", "0", 2),
+        ("eegnet", "matched", "-", 2),
+    ]
+    # an anchor has no arms ("n/a"): one run per fold
+    assert [run[:2] + run[8:] for run in plan if run[0] == "tsrl"] == [
+        ("tsrl", "n/a", 1),
+        ("tsrl", "n/a", 2),
+    ]
