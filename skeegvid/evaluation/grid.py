@@ -65,7 +65,8 @@ def plan_runs(
     ------
     tuple
         ``(model, arm, seed, lambda_cls, predictor, objective, stage1_data,
-        label_fraction, fold)``; ``"n/a"`` fills what an arm does not have.
+        label_fraction, fold)``; ``"-"`` (``results.NA``) fills what an arm
+        does not have, and an anchor's arm is ``"n/a"``.
     """
     for seed, model, fold, frac in product(seeds, models, folds, fractions):
         if model in ANCHORS:
