@@ -226,9 +226,9 @@ def main() -> None:
     ]
     for issue, block in table.groupby("issue"):
         hours = block["missing core-h (est.)"]
-        own = hours[~block["cell"].str.endswith(SHARED_MARK)].sum()
-        shared = hours.sum() - own
-        # a float sum of zeros can be -0.0 or 1e-17: print only what rounds to an hour
+        is_shared = block["cell"].str.endswith(SHARED_MARK)
+        own, shared = hours[~is_shared].sum(), hours[is_shared].sum()
+        # "(and 0 of issue 12's)" would say nothing: print only what rounds to an hour
         also = f" (and {shared:.0f} of issue 12's, the same runs)" if shared >= 0.5 else ""
         lines += [
             f"## Issue {issue}: about {own:.0f} single-thread hours missing{also}",
