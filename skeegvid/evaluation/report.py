@@ -99,12 +99,14 @@ def _per_seed(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=group)
 
 
-def _complete_seeds(group: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+def _complete_seeds(group: pd.DataFrame, n_folds: float | None) -> tuple[pd.DataFrame, str]:
     """The seeds of one arm that enter its mean, and the table's "seeds" cell.
 
-    See :func:`~skeegvid.evaluation.results.full_seeds`; the left-out seeds are named in the cell.
+    See :func:`~skeegvid.evaluation.results.full_seeds` (``n_folds``: the
+    subjects a complete seed of the protocol holds); the left-out seeds are
+    named in the cell.
     """
-    full = full_seeds(group)
+    full = full_seeds(group, n_folds)
     if "n_subjects" not in group or group["n_subjects"].isna().all():
         return group, f"{len(group)}"
     partial = group[~full]
@@ -224,6 +226,8 @@ def make_report(results_csv, out_dir=None) -> Path:
             "",
         ]
         rows = []
+        # a complete seed holds every fold any arm of this protocol holds
+        n_folds = block["n_subjects"].max() if "n_subjects" in block else None
         for keys, g in block.groupby(
             ["model", "pretrain", "lambda_cls", "predictor", "objective"], sort=False
         ):
@@ -234,7 +238,7 @@ def make_report(results_csv, out_dir=None) -> Path:
                 "predictor": keys[3],
                 "objective": keys[4],
             }
-            g, seeds_cell = _complete_seeds(g)
+            g, seeds_cell = _complete_seeds(g, n_folds)
             rows.append(
                 [
                     model,
@@ -288,7 +292,7 @@ def make_report(results_csv, out_dir=None) -> Path:
                 # a seed with missing folds is listed, marked, but kept out of
                 # the mean and the seed count (as in the accuracy table)
                 g = g.sort_values("seed")
-                full = full_seeds(g)
+                full = full_seeds(g, n_folds)
                 per_seed_txt = ", ".join(
                     f"{row.delta_window * 100:+.2f}"
                     if is_full
@@ -409,9 +413,10 @@ def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
             else g
         )
         models = list(dict.fromkeys(g["model"]))
+        n_folds = g["n_subjects"].max() if "n_subjects" in g else None
         for i, model in enumerate(models):
             m = g[g["model"] == model]
-            m = m[full_seeds(m)]  # a seed with missing folds averages other folds
+            m = m[full_seeds(m, n_folds)]  # a seed with missing folds averages other folds
             for offset, lvl, color in [
                 (-0.15, "window", "tab:blue"),
                 (0.15, "trial", "tab:orange"),

@@ -188,16 +188,31 @@ def _log_invocation(path: Path, fields: dict) -> None:
         fh.write(json.dumps(record) + "\n")
 
 
-def full_seeds(group: pd.DataFrame) -> pd.Series:
+def full_seeds(group: pd.DataFrame, n_folds: float | None = None) -> pd.Series:
     """Which seeds of one arm hold all its subjects (folds) so far (a boolean mask).
 
     A subject-wise protocol's seed is the mean over its subjects (folds): a
-    seed that so far holds fewer subjects than the arm's most complete seed
-    would average other folds, so it stays out of any mean over seeds (its
-    folds still enter every (seed, subject) paired statistic). Rows without a
-    subject count (pooled) are all full.
+    seed that so far holds fewer subjects than the protocol has would average
+    other folds, so it stays out of any mean over seeds (its folds still enter
+    every (seed, subject) paired statistic). Rows without a subject count
+    (pooled) are all full.
+
+    Parameters
+    ----------
+    group : DataFrame
+        One row per seed of one arm, with an ``n_subjects`` column.
+    n_folds : float, optional
+        The number of subjects (folds) a complete seed holds: the most any arm
+        of the same protocol holds. Without it, the arm's own most complete
+        seed is the reference, so an arm whose only seed is partial would count
+        as complete.
+
+    Returns
+    -------
+    Series of bool
     """
     n_sub = group["n_subjects"] if "n_subjects" in group else pd.Series(np.nan, group.index)
     if n_sub.isna().all():
         return pd.Series(True, group.index)
-    return n_sub == n_sub.max()
+    reference = n_sub.max() if n_folds is None or pd.isna(n_folds) else n_folds
+    return n_sub >= reference

@@ -112,8 +112,16 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "| protocol | labelled | backbone | arm | n seeds | window % | trial % |",
         "|---|---|---|---|---|---|---|",
     ]
-    overall = frame[frame["subject"] == "all"] if (frame["subject"] == "all").any() else None
-    table = overall if overall is not None else frame
+    # a pooled fit's own score is its "all" row; subject-wise protocols have none
+    pooled = frame.loc[frame["subject"] == "all", "protocol"].unique()
+    table = frame[(frame["subject"] == "all") | ~frame["protocol"].isin(pooled)]
+    # a complete seed holds every fold that any arm of its protocol holds
+    n_folds = (
+        table.groupby(["protocol", "model", "pretrain", "stage1_data", "seed"])["subject"]
+        .nunique()
+        .groupby("protocol")
+        .max()
+    )
     for (protocol, frac, model, arm, data), g in table.groupby(
         ["protocol", "label_fraction", "model", "pretrain", "stage1_data"], sort=True
     ):
@@ -121,7 +129,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         per_seed = by_seed[["window_accuracy", "trial_accuracy"]].mean() * 100
         # a subject-wise seed with missing folds would average other folds
         n_subjects = by_seed["subject"].nunique()
-        full = full_seeds(pd.DataFrame({"n_subjects": n_subjects}))
+        full = full_seeds(pd.DataFrame({"n_subjects": n_subjects}), n_folds[protocol])
         seeds = f"{int(full.sum())}" + (
             f" (+{int((~full).sum())} with missing folds, not in the mean)"
             if not full.all()

@@ -239,3 +239,77 @@ def test_unlabeled_table_keeps_a_loso_seed_with_missing_folds_out_of_the_mean():
     (line,) = [ln for ln in text.splitlines() if "| eegnet | yes + test EEG |" in ln]
     assert "| 2 (+1 with missing folds, not in the mean) | 70.00 ± 0.00 |" in line
     assert "window by subject" in text
+
+
+def test_an_arm_whose_only_seed_is_partial_has_no_mean():
+    import pandas as pd
+
+    from skeegvid.evaluation.unlabeled_report import unlabeled_section
+
+    from .conftest import _row
+
+    # the reference arms hold all three folds of two seeds; the new arm has run
+    # one fold (a hard subject) of its first seed: its own most complete seed
+    # is that partial one, which must not pass for a complete seed
+    rows = [
+        _row(
+            "loso",
+            "eegnet",
+            arm,
+            seed,
+            subject,
+            0.6,
+            0.6,
+            stage1_data="train",
+            label_fraction="1",
+            objective="full",
+        )
+        for arm in ("no", "yes")
+        for seed in (0, 1)
+        for subject in "123"
+    ]
+    rows.append(
+        _row(
+            "loso",
+            "eegnet",
+            "yes",
+            0,
+            "1",
+            0.4,
+            0.4,
+            stage1_data="train+test",
+            label_fraction="1",
+            objective="full",
+        )
+    )
+    # a pooled grid in the same file keeps its own (subject "all") rows
+    rows += [
+        _row(
+            "pooled",
+            "eegnet",
+            arm,
+            0,
+            subject,
+            0.7,
+            0.7,
+            stage1_data=data,
+            label_fraction="1",
+            objective="full",
+        )
+        for arm, data in (("no", "train"), ("yes", "train"), ("yes", "train+test"))
+        for subject in ("all", "1")
+    ]
+    text = "\n".join(unlabeled_section(pd.DataFrame(rows)))
+    (line,) = [ln for ln in text.splitlines() if "| loso | 100 % | eegnet | yes + test EEG |" in ln]
+    assert "| 0 (+1 with missing folds, not in the mean) | – |" in line
+    (line,) = [ln for ln in text.splitlines() if "| loso | 100 % | eegnet | yes |" in ln]
+    assert "| 2 | 60.00 ± 0.00 |" in line
+    (line,) = [
+        ln for ln in text.splitlines() if "| pooled | 100 % | eegnet | yes + test EEG |" in ln
+    ]
+    assert "| 1 | 70.00 |" in line
+    # its one fold still enters the paired comparison
+    (pair,) = [
+        ln for ln in text.splitlines() if "| loso | TLP + test EEG vs TLP (train only)" in ln
+    ]
+    assert "1/1" in pair or "0/1" in pair
