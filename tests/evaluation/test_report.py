@@ -312,4 +312,4 @@ def test_an_arm_whose_only_seed_is_partial_has_no_mean():
     (pair,) = [
         ln for ln in text.splitlines() if "| loso | TLP + test EEG vs TLP (train only)" in ln
     ]
-    assert "1/1" in pair or "0/1" in pair
+    assert "-20.00" in pair and "0/1" in pair
