@@ -110,7 +110,9 @@ def _complete_seeds(group: pd.DataFrame, n_folds: float | None) -> tuple[pd.Data
     if "n_subjects" not in group or group["n_subjects"].isna().all():
         return group, f"{len(group)}"
     partial = group[~full]
-    cell = f"{int(full.sum())} × {int(group['n_subjects'].max())} subj."
+    # a complete seed holds the protocol's folds, not this arm's most so far
+    per_seed = group["n_subjects"].max() if n_folds is None or np.isnan(n_folds) else n_folds
+    cell = f"{int(full.sum())} × {int(per_seed)} subj."
     if len(partial):
         cell += (
             " (not in the mean: "

@@ -313,3 +313,32 @@ def test_an_arm_whose_only_seed_is_partial_has_no_mean():
         ln for ln in text.splitlines() if "| loso | TLP + test EEG vs TLP (train only)" in ln
     ]
     assert "-20.00" in pair and "0/1" in pair
+
+
+def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, tmp_path):
+    import pandas as pd
+
+    from .conftest import _row
+
+    frame = pd.read_csv(results_csv)
+    # a second backbone of the within-subject grid has run one of the two
+    # subjects of its first seed: its own most complete seed is that partial
+    # one, which must not pass for a complete seed in any table or the figure
+    extra = [_row("within", "shallow", arm, 0, "1", 0.40, 0.40) for arm in ("no", "yes")]
+    extra[1]["window_accuracy"] = 0.20
+    path = tmp_path / "partial.csv"
+    pd.concat([frame, pd.DataFrame(extra)], ignore_index=True).to_csv(path, index=False)
+    text = make_report(path, tmp_path / "report").read_text()
+    (plain,) = _line(text, "| shallow | no |")
+    assert "| 0 × 2 subj. (not in the mean: seed 0, 1 subj.) | – | – |" in plain
+    # the complete arms of the same protocol read as before
+    (tlp,) = _line(text, "| eegvid | yes |")
+    assert "| 2 × 2 subj. | 66.00 ± 0.00 |" in tlp
+    # Stage 1 change: the fold's change (-20 points) is listed, not averaged,
+    # but it still enters the (seed, subject) pair count
+    change = text.split("### Stage 1 change")[-1].split("\n## ")[0]
+    (row,) = _line(change, "| shallow | λ=0.1, rope |")
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2] == "–" and cells[6] == "0 of 1"
+    assert cells[9] == "(-20.00, seed 0: 1 subj., not in the mean)"
+    assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
