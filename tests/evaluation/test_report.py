@@ -323,7 +323,8 @@ def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, t
     frame = pd.read_csv(results_csv)
     # a second backbone of the within-subject grid has run one of the two
     # subjects of its first seed: its own most complete seed is that partial
-    # one, which must not pass for a complete seed in any table or the figure
+    # one, which must not pass for a complete seed in the accuracy or Stage 1
+    # change table (the figure is only checked to render: its bars are not read)
     extra = [_row("within", "shallow", arm, 0, "1", 0.40, 0.40) for arm in ("no", "yes")]
     extra[1]["window_accuracy"] = 0.20
     path = tmp_path / "partial.csv"
