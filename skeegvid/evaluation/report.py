@@ -166,6 +166,25 @@ def _config(row) -> str:
     return f"λ={row['lambda_cls']}, {row['predictor']}{extra}"
 
 
+def _load(results_csv) -> pd.DataFrame:
+    """Read a results file with the optional columns filled in and typed.
+
+    A plain run has no ``lambda_cls``/``predictor``/``objective``
+    (:data:`~skeegvid.evaluation.results.NA`); a TLP run without an
+    ``objective`` is a full one.
+    """
+    frame = _read_results(results_csv)
+    for col, default in [("lambda_cls", NA), ("predictor", NA), ("objective", NA), ("budget", "")]:
+        if col not in frame:
+            frame[col] = default
+        frame[col] = frame[col].fillna(default).astype(str)
+    frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
+    frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = "full"
+    frame["subject"] = frame["subject"].astype(str)
+    frame["seed"] = frame["seed"].astype(int)
+    return frame
+
+
 def make_report(results_csv, out_dir=None) -> Path:
     """Write ``report.md`` and ``gains.png`` from a benchmark results file.
 
@@ -186,15 +205,7 @@ def make_report(results_csv, out_dir=None) -> Path:
     results_csv = Path(results_csv)
     out_dir = Path(out_dir) if out_dir is not None else results_csv.parent
     out_dir.mkdir(parents=True, exist_ok=True)
-    frame = _read_results(results_csv)
-    for col, default in [("lambda_cls", NA), ("predictor", NA), ("objective", NA), ("budget", "")]:
-        if col not in frame:
-            frame[col] = default
-        frame[col] = frame[col].fillna(default).astype(str)
-    frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
-    frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = "full"
-    frame["subject"] = frame["subject"].astype(str)
-    frame["seed"] = frame["seed"].astype(int)
+    frame = _load(results_csv)
     # Transductive and label-scarce runs are configurations of their own: the
     # study's tables and claims below never include them.
     everything, frame = frame, frame[_is_study(frame)]
@@ -385,6 +396,41 @@ def make_report(results_csv, out_dir=None) -> Path:
     return report
 
 
+def _gain_bars(pairs: pd.DataFrame) -> list[tuple[str, list[dict]]]:
+    """Gather what :func:`_plot_gains` draws: one panel per protocol.
+
+    Parameters
+    ----------
+    pairs : DataFrame
+        The seed-level pairs of :func:`_paired`.
+
+    Returns
+    -------
+    list of (str, list of dict)
+        Per panel its title (``"dataset protocol"``) and one entry per
+        backbone: ``model``, ``window`` and ``trial`` (the per-seed changes in
+        points, complete seeds only; their mean is the bar) and ``study`` (the
+        study's gain or None).
+    """
+    panels = []
+    groups = pairs.groupby(["dataset", "protocol", "budget"], sort=False) if len(pairs) else []
+    for (dataset, protocol, _), g in groups:
+        default = (g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")
+        g = g[default] if default.any() else g
+        n_folds = g["n_subjects"].max() if "n_subjects" in g else None
+        bars = []
+        for model in dict.fromkeys(g["model"]):
+            m = g[g["model"] == model]
+            m = m[full_seeds(m, n_folds)]  # a seed with missing folds averages other folds
+            entry = {"model": model, "study": study_gain(dataset, protocol, model)}
+            for level in ("window", "trial"):
+                vals = m[f"delta_{level}"].to_numpy(dtype=float) * 100
+                entry[level] = vals[np.isfinite(vals)]
+            bars.append(entry)
+        panels.append((f"{dataset} {protocol}", bars))
+    return panels
+
+
 def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
     """Draw the per-seed paired Stage 1 changes per backbone into ``path`` (PNG).
 
@@ -400,40 +446,27 @@ def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
     """
     from matplotlib.figure import Figure
 
-    groups = (
-        list(pairs.groupby(["dataset", "protocol", "budget"], sort=False)) if len(pairs) else []
-    )
-    fig = Figure(figsize=(4.5 * max(1, len(groups)), 3.6))
-    axes = fig.subplots(1, max(1, len(groups)), squeeze=False)
-    if not groups:
+    panels = _gain_bars(pairs)
+    fig = Figure(figsize=(4.5 * max(1, len(panels)), 3.6))
+    axes = fig.subplots(1, max(1, len(panels)), squeeze=False)
+    if not panels:
         axes[0, 0].text(0.5, 0.5, "no paired runs yet", ha="center", va="center")
         axes[0, 0].set_axis_off()
-    for ax, ((dataset, protocol, _), g) in zip(axes[0], groups, strict=False):
-        g = (
-            g[(g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")]
-            if ((g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")).any()
-            else g
-        )
-        models = list(dict.fromkeys(g["model"]))
-        n_folds = g["n_subjects"].max() if "n_subjects" in g else None
-        for i, model in enumerate(models):
-            m = g[g["model"] == model]
-            m = m[full_seeds(m, n_folds)]  # a seed with missing folds averages other folds
-            for offset, lvl, color in [
+    for ax, (title, bars) in zip(axes[0], panels, strict=False):
+        for i, entry in enumerate(bars):
+            for offset, level, color in [
                 (-0.15, "window", "tab:blue"),
                 (0.15, "trial", "tab:orange"),
             ]:
-                vals = m[f"delta_{lvl}"].to_numpy(dtype=float) * 100
-                vals = vals[np.isfinite(vals)]
+                vals = entry[level]
                 if len(vals):
                     ax.bar(i + offset, vals.mean(), width=0.28, color=color, alpha=0.35)
                     ax.scatter(np.full(len(vals), i + offset), vals, color=color, s=14, zorder=3)
-            gain = study_gain(dataset, protocol, model)
-            if gain is not None:
-                ax.scatter([i], [gain], marker="D", color="black", s=24, zorder=4)
+            if entry["study"] is not None:
+                ax.scatter([i], [entry["study"]], marker="D", color="black", s=24, zorder=4)
         ax.axhline(0, color="grey", lw=0.8)
-        ax.set_xticks(range(len(models)), models, rotation=30)
+        ax.set_xticks(range(len(bars)), [entry["model"] for entry in bars], rotation=30)
         ax.set_ylabel("Stage 1 change (points)")
-        ax.set_title(f"{dataset} {protocol}")
+        ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

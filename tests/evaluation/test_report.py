@@ -8,7 +8,7 @@ import matplotlib
 import numpy as np
 import pytest
 
-from skeegvid.evaluation.report import make_report
+from skeegvid.evaluation.report import _gain_bars, _load, _paired, make_report
 
 
 def _line(text, *starts):
@@ -323,8 +323,8 @@ def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, t
     frame = pd.read_csv(results_csv)
     # a second backbone of the within-subject grid has run one of the two
     # subjects of its first seed: its own most complete seed is that partial
-    # one, which must not pass for a complete seed in the accuracy or Stage 1
-    # change table (the figure is only checked to render: its bars are not read)
+    # one, which must not pass for a complete seed in the accuracy table, the
+    # Stage 1 change table or the figure
     extra = [_row("within", "shallow", arm, 0, "1", 0.40, 0.40) for arm in ("no", "yes")]
     extra[1]["window_accuracy"] = 0.20
     path = tmp_path / "partial.csv"
@@ -343,3 +343,9 @@ def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, t
     assert cells[2] == "–" and cells[6] == "0 of 1"
     assert cells[9] == "(-20.00, seed 0: 1 subj., not in the mean)"
     assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
+    # the figure: shallow gets a tick but no bar; the complete arm keeps its two
+    panels = _gain_bars(_paired(_load(path), "seed"))
+    (panel,) = [bars for title, bars in panels if "within" in title]
+    by_model = {entry["model"]: entry for entry in panel}
+    assert len(by_model["shallow"]["window"]) == 0 and len(by_model["shallow"]["trial"]) == 0
+    assert len(by_model["eegvid"]["window"]) == 2
