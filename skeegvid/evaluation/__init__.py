@@ -22,6 +22,8 @@ Modules, one job each:
 - :mod:`~skeegvid.evaluation.results` — the results file's columns, run key,
   reading and appending;
 - :mod:`~skeegvid.evaluation.report` — :func:`make_report`;
+- :mod:`~skeegvid.evaluation.gains_figure` — the report's figure of the
+  paired Stage 1 change per backbone;
 - :mod:`~skeegvid.evaluation.claims` — the study's claims as paired tests
   (bootstrap interval, Wilcoxon signed-rank, k of n);
 - :mod:`~skeegvid.evaluation.study` — the study's published numbers

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .claims import claims_section, training_section
+from .gains_figure import plot_gains
 from .results import NA, _read_results, full_seeds
 from .study import study_gain, study_reference
 from .unlabeled_report import _is_study, plot_label_scarcity, unlabeled_section
@@ -381,7 +382,7 @@ def make_report(results_csv, out_dir=None) -> Path:
     if scarcity is not None:
         lines += [f"![Label-scarcity curve]({scarcity.name})", ""]
     fig_path = out_dir / "gains.png"
-    _plot_gains(seed_pairs, fig_path)
+    plot_gains(seed_pairs, fig_path)
     lines += [
         "## Figure",
         "",
@@ -394,79 +395,3 @@ def make_report(results_csv, out_dir=None) -> Path:
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
     return report
-
-
-def _gain_bars(pairs: pd.DataFrame) -> list[tuple[str, list[dict]]]:
-    """Gather what :func:`_plot_gains` draws: one panel per protocol.
-
-    Parameters
-    ----------
-    pairs : DataFrame
-        The seed-level pairs of :func:`_paired`.
-
-    Returns
-    -------
-    list of (str, list of dict)
-        Per panel its title (``"dataset protocol"``) and one entry per
-        backbone: ``model``, ``window`` and ``trial`` (the per-seed changes in
-        points, complete seeds only; their mean is the bar) and ``study`` (the
-        study's gain or None).
-    """
-    panels = []
-    groups = pairs.groupby(["dataset", "protocol", "budget"], sort=False) if len(pairs) else []
-    for (dataset, protocol, _), g in groups:
-        default = (g["lambda_cls"] == "0.1") & (g["predictor"] == "rope")
-        g = g[default] if default.any() else g
-        n_folds = g["n_subjects"].max() if "n_subjects" in g else None
-        bars = []
-        for model in dict.fromkeys(g["model"]):
-            m = g[g["model"] == model]
-            m = m[full_seeds(m, n_folds)]  # a seed with missing folds averages other folds
-            entry = {"model": model, "study": study_gain(dataset, protocol, model)}
-            for level in ("window", "trial"):
-                vals = m[f"delta_{level}"].to_numpy(dtype=float) * 100
-                entry[level] = vals[np.isfinite(vals)]
-            bars.append(entry)
-        panels.append((f"{dataset} {protocol}", bars))
-    return panels
-
-
-def _plot_gains(pairs: pd.DataFrame, path: Path) -> None:
-    """Draw the per-seed paired Stage 1 changes per backbone into ``path`` (PNG).
-
-    A :class:`matplotlib.figure.Figure` is used directly (no pyplot), so the
-    backend of the calling process is not touched.
-
-    Parameters
-    ----------
-    pairs : DataFrame
-        The seed-level pairs of :func:`_paired`.
-    path : Path
-        Where to save the figure.
-    """
-    from matplotlib.figure import Figure
-
-    panels = _gain_bars(pairs)
-    fig = Figure(figsize=(4.5 * max(1, len(panels)), 3.6))
-    axes = fig.subplots(1, max(1, len(panels)), squeeze=False)
-    if not panels:
-        axes[0, 0].text(0.5, 0.5, "no paired runs yet", ha="center", va="center")
-        axes[0, 0].set_axis_off()
-    for ax, (title, bars) in zip(axes[0], panels, strict=False):
-        for i, entry in enumerate(bars):
-            for offset, level, color in [
-                (-0.15, "window", "tab:blue"),
-                (0.15, "trial", "tab:orange"),
-            ]:
-                vals = entry[level]
-                if len(vals):
-                    ax.bar(i + offset, vals.mean(), width=0.28, color=color, alpha=0.35)
-                    ax.scatter(np.full(len(vals), i + offset), vals, color=color, s=14, zorder=3)
-            if entry["study"] is not None:
-                ax.scatter([i], [entry["study"]], marker="D", color="black", s=24, zorder=4)
-        ax.axhline(0, color="grey", lw=0.8)
-        ax.set_xticks(range(len(bars)), [entry["model"] for entry in bars], rotation=30)
-        ax.set_ylabel("Stage 1 change (points)")
-        ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)

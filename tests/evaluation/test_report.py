@@ -8,7 +8,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from skeegvid.evaluation.report import _gain_bars, _load, _paired, make_report
+from skeegvid.evaluation.gains_figure import gain_bars
+from skeegvid.evaluation.report import _load, _paired, make_report
 
 
 def _line(text, *starts):
@@ -344,7 +345,7 @@ def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, t
     assert cells[9] == "(-20.00, seed 0: 1 subj., not in the mean)"
     assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
     # the figure: shallow gets a tick but no bar; the complete arm keeps its two
-    panels = _gain_bars(_paired(_load(path), "seed"))
+    panels = gain_bars(_paired(_load(path), "seed"))
     (panel,) = [bars for title, bars in panels if "within" in title]
     by_model = {entry["model"]: entry for entry in panel}
     assert len(by_model["shallow"]["window"]) == 0 and len(by_model["shallow"]["trial"]) == 0
