@@ -18,7 +18,7 @@ __all__ = ["gain_bars", "plot_gains"]
 
 
 def gain_bars(pairs: pd.DataFrame) -> list[tuple[str, list[dict]]]:
-    """Gather what :func:`plot_gains` draws: one panel per protocol.
+    """Gather what :func:`plot_gains` draws: one panel per (dataset, protocol, budget).
 
     Parameters
     ----------
