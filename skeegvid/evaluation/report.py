@@ -168,19 +168,17 @@ def _config(row) -> str:
 
 
 def _load(results_csv) -> pd.DataFrame:
-    """Read a results file with the optional columns filled in and typed.
+    """Read a results file typed for the tables.
 
-    A plain run has no ``lambda_cls``/``predictor``/``objective``
-    (:data:`~skeegvid.evaluation.results.NA`); a TLP run without an
-    ``objective`` is a full one.
+    :func:`~skeegvid.evaluation.results._read_results` fills the columns an
+    older file lacks; here a run without Stage 1 (plain, anchors) is also
+    given :data:`~skeegvid.evaluation.results.NA` for every Stage 1 setting,
+    whatever its row says, so that it pairs with each TLP configuration.
     """
     frame = _read_results(results_csv)
-    for col, default in [("lambda_cls", NA), ("predictor", NA), ("objective", NA), ("budget", "")]:
-        if col not in frame:
-            frame[col] = default
-        frame[col] = frame[col].fillna(default).astype(str)
+    for col in ("lambda_cls", "predictor", "objective", "budget"):
+        frame[col] = frame[col].astype(str)
     frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
-    frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = "full"
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)
     return frame

@@ -83,9 +83,18 @@ def _read_results(path: Path) -> pd.DataFrame:
     )
     if "objective" not in frame:  # files written before the Stage 1 objective ablation
         frame["objective"] = [FULL if p == "yes" else NA for p in frame["pretrain"]]
-    # files written before the unlabelled-EEG options: the study's setting
-    for column, default in [("stage1_data", "train"), ("label_fraction", 1.0)]:
+    # Files of older layouts (or written by hand) lack some columns or leave them
+    # empty: a Stage 1 setting that does not apply is NA, the rest the study's.
+    for column, default in [
+        ("lambda_cls", NA),
+        ("predictor", NA),
+        ("objective", NA),
+        ("budget", ""),
+        ("stage1_data", "train"),
+        ("label_fraction", 1.0),
+    ]:
         frame[column] = frame[column].fillna(default) if column in frame else default
+    frame.loc[(frame["pretrain"] == "yes") & (frame["objective"] == NA), "objective"] = FULL
     if "n_labeled_trials" not in frame:
         frame["n_labeled_trials"] = frame["n_train_trials"]
     frame["n_labeled_trials"] = frame["n_labeled_trials"].fillna(frame["n_train_trials"])

@@ -226,6 +226,28 @@ def test_old_results_files_read_as_the_study_setting(tmp_path):
     assert both.seed.tolist() == [0, 1] and both.label_fraction.tolist() == ["1", "0.5"]
 
 
+def test_a_file_without_the_stage1_columns_reads_with_their_defaults(tmp_path):
+    """The report and the runner's resume read the same defaults (one place)."""
+    from skeegvid.evaluation.report import _load
+    from skeegvid.evaluation.results import NA, _done_keys, _read_results
+
+    path = tmp_path / "results.csv"
+    path.write_text(
+        "dataset,protocol,model,pretrain,seed,subject,n_train_trials,window_accuracy,"
+        "trial_accuracy,fold,objective\n"
+        "d,pooled,m,no,0,all,10,0.5,0.5,all,\n"
+        "d,pooled,m,yes,0,all,10,0.6,0.6,all,\n"
+    )
+    frame = _read_results(path)
+    assert frame.lambda_cls.tolist() == [NA, NA] and frame.predictor.tolist() == [NA, NA]
+    assert frame.objective.tolist() == [NA, "full"]  # an empty TLP objective is the full one
+    assert frame.budget.tolist() == ["", ""]
+    # the plain run is found on resume under the key the runner plans for it
+    assert ("d", "pooled", "m", "no", "0", NA, NA, NA, "train", "1", "all", "") in _done_keys(frame)
+    report = _load(path)
+    assert report.objective.tolist() == [NA, "full"] and report.budget.tolist() == ["", ""]
+
+
 def test_scarcity_legend_gives_the_range_of_seeds_where_the_points_differ():
     from skeegvid.evaluation.unlabeled_report import _seeds_label
 
