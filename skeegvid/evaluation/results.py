@@ -84,7 +84,8 @@ def _read_results(path: Path) -> pd.DataFrame:
     if "objective" not in frame:  # files written before the Stage 1 objective ablation
         frame["objective"] = [FULL if p == "yes" else NA for p in frame["pretrain"]]
     # Files of older layouts (or written by hand) lack some columns or leave them
-    # empty: a Stage 1 setting that does not apply is NA, the rest the study's.
+    # empty: Stage 1 settings read as not applying (NA; a TLP run's objective is
+    # then the full one), no budget as "", the unlabelled-EEG options as the study's.
     for column, default in [
         ("lambda_cls", NA),
         ("predictor", NA),
