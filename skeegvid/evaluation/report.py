@@ -168,16 +168,14 @@ def _config(row) -> str:
 
 
 def _load(results_csv) -> pd.DataFrame:
-    """Read a results file typed for the tables.
+    """Read a results file for the tables.
 
-    :func:`~skeegvid.evaluation.results._read_results` fills the columns an
-    older file lacks; here a run without Stage 1 (plain, anchors) is also
+    :func:`~skeegvid.evaluation.results._read_results` fills and types the
+    columns an older file lacks; here a run without Stage 1 (plain, anchors) is also
     given :data:`~skeegvid.evaluation.results.NA` for every Stage 1 setting,
     whatever its row says, so that it pairs with each TLP configuration.
     """
     frame = _read_results(results_csv)
-    for col in ("lambda_cls", "predictor", "objective", "budget"):
-        frame[col] = frame[col].astype(str)
     frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)

@@ -77,15 +77,15 @@ def _read_results(path: Path) -> pd.DataFrame:
             "pretrain": str,
             "objective": str,
             "stage1_data": str,
+            "budget": str,
         },
         keep_default_na=False,
         na_values=[""],
     )
-    if "objective" not in frame:  # files written before the Stage 1 objective ablation
-        frame["objective"] = [FULL if p == "yes" else NA for p in frame["pretrain"]]
     # Files of older layouts (or written by hand) lack some columns or leave them
     # empty: Stage 1 settings read as not applying (NA; a TLP run's objective is
-    # then the full one), no budget as "", the unlabelled-EEG options as the study's.
+    # then the full one, as before the objective ablation), no budget as "", the
+    # unlabelled-EEG options as the study's.
     for column, default in [
         ("lambda_cls", NA),
         ("predictor", NA),
