@@ -6,14 +6,19 @@ follow them: in a numeric ``y``, ``-1`` is the marker; in an object array
 (string labels, say) ``None`` and ``-1`` are. A string array cannot hold a
 marker, so every one of its labels counts (``"-1"`` is a label). When ``-1`` is
 a real class, recode the labels first (e.g. to strings, or ``0..n-1``).
+
+A missing value -- NaN, ±inf, or pandas' ``NA``/``NaT``, also inside an object
+array (a pandas Series with missing string labels gives one) -- is no marker:
+:func:`encode_partial_labels` raises and says how to mark the trial instead
+(``y.astype(object).where(y.notna(), None)`` for a Series of strings,
+``y.fillna(-1)`` for numbers). A missing label is as often a bookkeeping error
+as a deliberate "unlabelled", so it is never read as one silently.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from sklearn.preprocessing import LabelEncoder
-
-from .validation import check_labels
 
 __all__ = ["UNLABELED", "encode_partial_labels", "unlabeled_mask"]
 
@@ -72,7 +77,8 @@ def encode_partial_labels(
     Raises
     ------
     ValueError
-        For labels of the wrong shape or length, NaN labels, or fewer than
+        For labels of the wrong shape or length, missing labels (NaN, ±inf,
+        pandas' ``NA``, also in an object array), or fewer than
         ``min_classes`` classes among the labelled trials (unless none is
         labelled).
     """
@@ -93,3 +99,85 @@ def encode_partial_labels(
     encoder = LabelEncoder().fit(labeled)
     y_enc[~unlabeled] = encoder.transform(labeled)
     return encoder.classes_, y_enc
+
+
+def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
+    """Check labels: 1-D, one per trial, no missing values, enough classes.
+
+    Parameters
+    ----------
+    y : array-like of shape (n_trials,) or (n_trials, 1)
+        One label per trial.
+    n_trials : int
+        Number of trials the labels must match.
+    min_classes : int, default=2
+        Smallest accepted number of distinct labels.
+
+    Returns
+    -------
+    y : ndarray of shape (n_trials,)
+        The labels, raveled.
+
+    Raises
+    ------
+    ValueError
+        If ``y`` is missing, of the wrong shape or length, has too few classes,
+        or holds NaN, ±inf or pandas' ``NA``/``NaT`` (also inside an object
+        array, as a pandas Series with missing values gives): a missing value
+        is not an unlabelled marker (``-1``, or ``None`` in an object array;
+        see :mod:`skeegvid.labels`), and the message says how to mark one.
+    """
+    if y is None:
+        raise ValueError("y is required.")
+    y = np.asarray(y)
+    if y.ndim == 2 and y.shape[1] == 1:
+        y = y.ravel()
+    if y.ndim != 1:
+        raise ValueError(f"y must be 1-D with one label per trial; got shape {y.shape}.")
+    if len(y) != n_trials:
+        raise ValueError(f"X has {n_trials} trials but y has {len(y)} labels.")
+    missing = _missing_labels(y)
+    if missing.any():
+        first = int(np.flatnonzero(missing)[0])
+        raise ValueError(
+            f"y contains NaN or infinite labels ({int(missing.sum())} of {len(y)}, e.g. "
+            f"trial {first}: {y[first]}). A missing label is not read as 'unlabelled': "
+            f"{_UNLABELLED_HINT[y.dtype.kind == 'O']}"
+        )
+    if min_classes < 1:  # partial labels: counted after the markers are removed
+        return y
+    n_classes = len(np.unique(y))
+    if n_classes < min_classes:
+        raise ValueError(f"y has {n_classes} class(es); a classifier needs at least {min_classes}.")
+    return y
+
+
+#: How to mark unlabelled trials (the contract of :mod:`skeegvid.labels`), for
+#: numeric labels and for an object array.
+_UNLABELLED_HINT = (
+    "mark an unlabelled trial with -1 (skeegvid.labels.UNLABELED; for a pandas Series, "
+    "y.fillna(-1)), or leave those trials out.",
+    "mark an unlabelled trial with None (or -1; skeegvid.labels.UNLABELED) in an object "
+    "array (for a pandas Series, y.astype(object).where(y.notna(), None)), or leave those "
+    "trials out.",
+)
+
+
+def _missing_labels(y: np.ndarray) -> np.ndarray:
+    """Where ``y`` holds NaN, ±inf or pandas' NA/NaT: values that are no label.
+
+    ``None`` in an object array is not among them: it is the documented
+    unlabelled marker (:mod:`skeegvid.labels`).
+    """
+    if y.dtype.kind == "f":
+        return ~np.isfinite(y)
+    if y.dtype.kind != "O":
+        return np.zeros(len(y), dtype=bool)
+    return np.fromiter((_is_missing(v) for v in y), dtype=bool, count=len(y))
+
+
+def _is_missing(value) -> bool:
+    if isinstance(value, float | np.floating):
+        return not np.isfinite(value)
+    # pandas' missing values, recognised by type so that pandas is never imported here.
+    return type(value).__name__ in ("NAType", "NaTType")

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import DTypeLike
 
+from .labels import check_labels  # noqa: F401  (re-exported: its old home)
 from .windows import to_windows  # noqa: F401  (re-exported: its old home)
 
 __all__ = [
@@ -307,42 +308,6 @@ def check_window_length(
         f"{prefix}{len(short)} trial(s) are shorter than one window of {window_size} "
         f"samples (e.g. trial {short[0]} has {first} samples).{hint}"
     )
-
-
-def check_labels(y, n_trials: int, *, min_classes: int = 2) -> np.ndarray:
-    """Check labels: 1-D, one per trial, no missing values, enough classes.
-
-    Parameters
-    ----------
-    y : array-like of shape (n_trials,) or (n_trials, 1)
-        One label per trial.
-    n_trials : int
-        Number of trials the labels must match.
-    min_classes : int, default=2
-        Smallest accepted number of distinct labels.
-
-    Returns
-    -------
-    y : ndarray of shape (n_trials,)
-        The labels, raveled.
-    """
-    if y is None:
-        raise ValueError("y is required.")
-    y = np.asarray(y)
-    if y.ndim == 2 and y.shape[1] == 1:
-        y = y.ravel()
-    if y.ndim != 1:
-        raise ValueError(f"y must be 1-D with one label per trial; got shape {y.shape}.")
-    if len(y) != n_trials:
-        raise ValueError(f"X has {n_trials} trials but y has {len(y)} labels.")
-    if y.dtype.kind == "f" and not np.all(np.isfinite(y)):
-        raise ValueError("y contains NaN or infinite labels.")
-    if min_classes < 1:  # partial labels: counted after the markers are removed
-        return y
-    n_classes = len(np.unique(y))
-    if n_classes < min_classes:
-        raise ValueError(f"y has {n_classes} class(es); a classifier needs at least {min_classes}.")
-    return y
 
 
 def check_grid_shape(grid_shape) -> tuple[int, int]:
