@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .validation import check_finite_statistics
+
 __all__ = ["SCALINGS", "InputScaling", "fit_input_scaling"]
 
 #: Accepted values of the estimators' ``scaling`` parameter.
@@ -68,13 +70,16 @@ def fit_input_scaling(windows: np.ndarray, scaling: str | None) -> InputScaling 
     Raises
     ------
     ValueError
-        If every channel is constant: there is no signal to learn from.
+        If every channel is constant: there is no signal to learn from; or if
+        a channel's centre or scale is not finite (values whose square
+        overflows float64, e.g. 1e300), naming the channel and the window.
     """
     check_scaling(scaling)
     data = windows.astype(np.float64, copy=False)
     n_chans = data.shape[1]
     per_channel = data.transpose(1, 0, 2).reshape(n_chans, -1)
-    std = per_channel.std(axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked below
+        std = per_channel.std(axis=1)
     if scaling is None:
         _warn_if_implausible(std)
         return None
@@ -99,6 +104,7 @@ def fit_input_scaling(windows: np.ndarray, scaling: str | None) -> InputScaling 
                 stacklevel=4,
             )
             scale[flat] = 1.0
+    check_finite_statistics(center, scale, data, what="training window", prefix="Input scaling: ")
     return InputScaling(center=center, scale=scale)
 
 

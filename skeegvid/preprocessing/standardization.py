@@ -10,6 +10,7 @@ from numbers import Real
 
 import numpy as np
 
+from ..validation import check_finite_statistics
 from ._trials import _TrialTransformer
 
 __all__ = ["ChannelStandardizer"]
@@ -62,19 +63,36 @@ class ChannelStandardizer(_TrialTransformer):
         Returns
         -------
         self : ChannelStandardizer
+
+        Raises
+        ------
+        ValueError
+            If a channel's mean or standard deviation is not finite (values
+            whose square overflows, such as 1e300): the message names the
+            channel and the trial that reaches the largest amplitude on it.
         """
         if not isinstance(self.eps, Real) or not np.isfinite(self.eps) or self.eps < 0:
             raise ValueError(f"eps must be a non-negative number, got {self.eps!r}.")
-        X = _labeled_trials(X, y)
+        X, kept = _labeled_trials(X, y)
         trials = self._validate(X, fitted=False)
         values = trials.data if trials.ragged else [trials.data]
         # Two passes (mean, then squared deviations) for numerical accuracy.
         n = sum(v.shape[-1] * (v.shape[0] if v.ndim == 3 else 1) for v in values)
         axes = lambda v: (0, 2) if v.ndim == 3 else 1  # noqa: E731
-        mean = sum(v.sum(axis=axes(v)) for v in values) / n
-        var = sum(((v - mean[:, None]) ** 2).sum(axis=axes(v)) for v in values) / n
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked below
+            mean = sum(v.sum(axis=axes(v)) for v in values) / n
+            var = sum(((v - mean[:, None]) ** 2).sum(axis=axes(v)) for v in values) / n
+        scale = np.maximum(np.sqrt(var), float(self.eps))
+        check_finite_statistics(
+            mean,
+            scale,
+            trials.data,
+            ids=kept,
+            ch_names=trials.info.ch_names,
+            prefix=f"{type(self).__name__}: ",
+        )
         self.mean_ = mean
-        self.scale_ = np.maximum(np.sqrt(var), float(self.eps))
+        self.scale_ = scale
         self.n_chans_ = trials.n_chans
         self.n_samples_seen_ = int(n)
         return self
@@ -98,15 +116,16 @@ class ChannelStandardizer(_TrialTransformer):
 
 
 def _labeled_trials(X, y):
-    """The labelled trials of ``X`` when ``y`` marks some as unlabelled, else ``X``."""
+    """The labelled trials of ``X`` when ``y`` marks some as unlabelled, else ``X``;
+    and the indices of the trials kept (None when all are)."""
     if y is None:
-        return X
+        return X, None
     from ..labels import unlabeled_mask
 
     unlabeled = unlabeled_mask(np.ravel(np.asarray(y)))
     if not unlabeled.any() or unlabeled.all() or len(unlabeled) != len(X):
-        return X  # length mismatches are left to the estimators' own checks
-    keep = ~unlabeled
+        return X, None  # length mismatches are left to the estimators' own checks
+    keep = np.flatnonzero(~unlabeled)
     if isinstance(X, list | tuple):
-        return [x for x, k in zip(X, keep, strict=True) if k]
-    return X[np.flatnonzero(keep)]
+        return [X[i] for i in keep], keep
+    return X[keep], keep
