@@ -13,7 +13,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._serialization import dump_module, load_module
 from .nn.data import EventCollator, EventDataset
 from .scaling import InputScaling, fit_input_scaling
-from .validation import check_trials, check_window_length
+from .validation import check_sfreq, check_trials, check_window_length
 from .windows import event_rows, event_train_val_split, to_windows, trial_index
 
 __all__ = ["ContextEstimatorMixin"]
@@ -87,6 +87,7 @@ class ContextEstimatorMixin:
         ``warn=False`` when another estimator already validated the same data
         and warned about an unknown sampling rate.
         """
+        check_sfreq(self.sfreq)  # NaN or inf would fail later as an obscure int() error
         sfreq = info.sfreq if info.sfreq is not None else self.sfreq
         if (
             info.sfreq is not None

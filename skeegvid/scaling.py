@@ -13,13 +13,12 @@ only) and apply them unchanged at predict time.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import check_finite_statistics
-
-__all__ = ["SCALINGS", "InputScaling", "fit_input_scaling"]
+__all__ = ["SCALINGS", "InputScaling", "check_finite_statistics", "fit_input_scaling"]
 
 #: Accepted values of the estimators' ``scaling`` parameter.
 SCALINGS = ("global", "channel", None)
@@ -120,3 +119,56 @@ def _warn_if_implausible(std: np.ndarray) -> None:
             UserWarning,
             stacklevel=4,
         )
+
+
+def check_finite_statistics(
+    center: np.ndarray,
+    scale: np.ndarray,
+    trials: np.ndarray | Sequence[np.ndarray],
+    *,
+    what: str = "trial",
+    ids: Sequence[int] | None = None,
+    ch_names: Sequence[str] | None = None,
+    prefix: str = "",
+) -> None:
+    """Raise if a fitted per-channel centre or scale is not finite, naming the culprit.
+
+    Finite input can still overflow: the square of 1e300 is inf in float64. A
+    scale of inf would zero that channel for every later input, silently.
+
+    Parameters
+    ----------
+    center, scale : ndarray of shape (n_chans,)
+        The fitted statistics.
+    trials : ndarray of shape (n, n_chans, n_times) or sequence of 2-D arrays
+        What they were measured on.
+    what : str, default="trial"
+        What one entry of ``trials`` is called in the message ("trial", "window").
+    ids : sequence of int, optional
+        The number of each entry of ``trials`` in the user's input (when the
+        statistics came from a subset); by default ``0..n-1``.
+    ch_names : sequence of str, optional
+        Channel names, shown next to the channel index.
+    prefix : str, optional
+        Put in front of the message (e.g. the estimator's name).
+
+    Returns
+    -------
+    None
+    """
+    bad = ~(np.isfinite(center) & np.isfinite(scale))
+    if not bad.any():
+        return
+    chans = np.flatnonzero(bad)
+    # (trial, bad channel) peaks: the largest is the culprit (with one pooled
+    # scale, every channel's is inf, not only the culprit's).
+    peaks = np.array([np.max(np.abs(t[chans]), axis=-1) for t in trials])
+    worst, which = np.unravel_index(int(np.argmax(peaks)), peaks.shape)
+    chan = int(chans[which])
+    name = f" ({ch_names[chan]})" if ch_names is not None else ""
+    raise ValueError(
+        f"{prefix}the scale of channel {chan}{name} is not finite: its values reach "
+        f"{peaks[worst, which]:.3g} ({what} {worst if ids is None else int(ids[worst])}), and "
+        "their square overflows. A scale of inf would zero that channel for every later "
+        "input. Remove or repair that trial (check its units; RobustClipper clips outliers)."
+    )

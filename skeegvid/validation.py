@@ -20,9 +20,9 @@ from .windows import to_windows  # noqa: F401  (re-exported: its old home)
 
 __all__ = [
     "TrialInfo",
-    "check_finite_statistics",
     "check_grid_shape",
     "check_labels",
+    "check_sfreq",
     "check_trials",
     "check_window_length",
     "to_windows",
@@ -89,7 +89,39 @@ def _as_float_trial(
     ):
         raise TypeError(f"{prefix}EEG must be numeric; got non-numeric dtype {arr.dtype}{where}.")
     # float16, integer (and bool) input are cast; never a copy when already ``dtype``.
-    return arr.astype(dtype, copy=False)
+    # Values beyond ``dtype``'s range become inf: check_trials says so (_overflow_error).
+    with np.errstate(over="ignore"):
+        return arr.astype(dtype, copy=False)
+
+
+def _overflow_error(X, container: str, dtype, n_bad: int, prefix: str) -> ValueError | None:
+    """The error for finite input that the cast to ``dtype`` made infinite, if any.
+
+    Only run once non-finite values were found, so valid input pays nothing.
+    """
+    limit = float(np.finfo(dtype).max)
+    trials = X if container in ("list", "object") else np.asarray(X)
+    n_over, first = 0, None
+    for i, trial in enumerate(trials):
+        trial = np.asarray(trial)
+        if trial.dtype.kind != "f" or np.finfo(trial.dtype).max <= limit:
+            continue
+        with np.errstate(invalid="ignore"):
+            over = np.isfinite(trial) & (np.abs(trial) > limit)
+        if over.any():
+            n_over += int(over.sum())
+            if first is None:
+                chan, sample = (int(k[0]) for k in np.nonzero(over))
+                first = f"{trial[chan, sample]:.3g} in trial {i}, channel {chan}, sample {sample}"
+    if not n_over:
+        return None
+    also = f" (and {n_bad - n_over} NaN or infinite value(s))" if n_bad > n_over else ""
+    return ValueError(
+        f"{prefix}X holds {n_over} finite value(s) beyond the range of {np.dtype(dtype).name} "
+        f"(|x| > {limit:.3g}){also}, e.g. {first}: computed in {np.dtype(dtype).name}, they "
+        "would become inf. No EEG unit gives such amplitudes: check how these trials were "
+        "loaded or scaled, and remove or rescale them."
+    )
 
 
 def check_trials(
@@ -159,7 +191,8 @@ def check_trials(
         If the trials are complex or not numeric.
     ValueError
         If the trials have the wrong shape, are empty, too few or too short, hold NaN
-        or inf (unless ``allow_nan``), or do not match ``expected_*``.
+        or inf (unless ``allow_nan``), hold finite values beyond ``dtype``'s range
+        (1e39 in float32, say; unless ``allow_nan``), or do not match ``expected_*``.
     """
     prefix = f"{estimator}: " if estimator else ""
     cast = dict(dtype=dtype, allow_bool=allow_bool, prefix=prefix)
@@ -241,6 +274,9 @@ def check_trials(
             else int(sum(np.size(t) - np.isfinite(t).sum() for t in out))
         )
         if n_bad:
+            overflow = _overflow_error(X, container, dtype, n_bad, prefix)
+            if overflow is not None:
+                raise overflow
             raise ValueError(
                 f"{prefix}X contains {n_bad} NaN or infinite value(s). Repair them first, e.g. "
                 "with skeegvid.preprocessing.make_preprocessing(sfreq) in a Pipeline (its "
@@ -311,57 +347,39 @@ def check_window_length(
     )
 
 
-def check_finite_statistics(
-    center: np.ndarray,
-    scale: np.ndarray,
-    trials: np.ndarray | Sequence[np.ndarray],
-    *,
-    what: str = "trial",
-    ids: Sequence[int] | None = None,
-    ch_names: Sequence[str] | None = None,
-    prefix: str = "",
-) -> None:
-    """Raise if a fitted per-channel centre or scale is not finite, naming the culprit.
-
-    Finite input can still overflow: the square of 1e300 is inf in float64. A
-    scale of inf would zero that channel for every later input, silently.
+def check_sfreq(sfreq, *, name: str = "sfreq", allow_none: bool = True) -> float | None:
+    """Check a sampling frequency: a finite, positive number of Hz (or None).
 
     Parameters
     ----------
-    center, scale : ndarray of shape (n_chans,)
-        The fitted statistics.
-    trials : ndarray of shape (n, n_chans, n_times) or sequence of 2-D arrays
-        What they were measured on.
-    what : str, default="trial"
-        What one entry of ``trials`` is called in the message ("trial", "window").
-    ids : sequence of int, optional
-        The number of each entry of ``trials`` in the user's input (when the
-        statistics came from a subset); by default ``0..n-1``.
-    ch_names : sequence of str, optional
-        Channel names, shown next to the channel index.
-    prefix : str, optional
-        Put in front of the message (e.g. the estimator's name).
+    sfreq : float or None
+        The value given.
+    name : str, default="sfreq"
+        The parameter's name, for the message.
+    allow_none : bool, default=True
+        Whether None (unknown) is accepted.
 
     Returns
     -------
-    None
+    float or None
+        ``sfreq`` as a float.
+
+    Raises
+    ------
+    ValueError
+        If ``sfreq`` is NaN, infinite, zero, negative, not a number, or None
+        where ``allow_none`` is False. Without this, NaN or inf fail deep
+        inside as "cannot convert float NaN to integer".
     """
-    bad = ~(np.isfinite(center) & np.isfinite(scale))
-    if not bad.any():
-        return
-    chans = np.flatnonzero(bad)
-    # (trial, bad channel) peaks: the largest is the culprit (with one pooled
-    # scale, every channel's is inf, not only the culprit's).
-    peaks = np.array([np.max(np.abs(t[chans]), axis=-1) for t in trials])
-    worst, which = np.unravel_index(int(np.argmax(peaks)), peaks.shape)
-    chan = int(chans[which])
-    name = f" ({ch_names[chan]})" if ch_names is not None else ""
-    raise ValueError(
-        f"{prefix}the scale of channel {chan}{name} is not finite: its values reach "
-        f"{peaks[worst, which]:.3g} ({what} {worst if ids is None else int(ids[worst])}), and "
-        "their square overflows. A scale of inf would zero that channel for every later "
-        "input. Remove or repair that trial (check its units; RobustClipper clips outliers)."
-    )
+    if sfreq is None and allow_none:
+        return None
+    try:
+        value = float(sfreq)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if isinstance(sfreq, bool) or not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite, positive number in Hz, got {sfreq!r}.")
+    return value
 
 
 def check_grid_shape(grid_shape) -> tuple[int, int]:

@@ -14,6 +14,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..validation import check_sfreq
+
 __all__ = ["MUSE_CHANNELS", "MUSE_SFREQ", "muse_epochs", "read_muse_csv"]
 
 #: EEG columns of a Muse CSV, in file order.
@@ -68,6 +70,7 @@ def read_muse_csv(
     import mne
     import pandas as pd
 
+    check_sfreq(sfreq, allow_none=False)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"Muse CSV file not found: {path}")
     channels = list(MUSE_CHANNELS if channels is None else channels)

@@ -56,6 +56,7 @@ from scipy.ndimage import uniform_filter1d
 from sklearn.utils import Bunch, check_random_state
 
 from ..validation import check_grid_shape as _check_grid
+from ..validation import check_sfreq
 
 __all__ = ["VIG48_CHANNELS", "simulate_vig48"]
 
@@ -290,8 +291,7 @@ def simulate_vig48(
         raise ValueError(
             f"n_days and n_trials_per_day must be positive, got {n_days} and {n_trials_per_day}."
         )
-    if not sfreq > 0:
-        raise ValueError(f"sfreq must be positive, got {sfreq}.")
+    check_sfreq(sfreq, allow_none=False)
     if fixed_duration is not None:
         if not fixed_duration > 0:
             raise ValueError(f"fixed_duration must be positive seconds, got {fixed_duration}.")

@@ -19,6 +19,8 @@ import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
 
+from ..validation import check_sfreq
+
 __all__ = ["load_dataset", "split_sessions"]
 
 
@@ -249,4 +251,4 @@ def _resolve_dataset(
             name, sfreq = "bciciv2b", sfreq or 250.0
     if sfreq is None:
         raise ValueError(f"Pass sfreq for the dataset {name!r}.")
-    return dataset, name, float(sfreq), grid
+    return dataset, name, check_sfreq(sfreq), grid

@@ -5,6 +5,7 @@ from __future__ import annotations
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer
 
+from ..validation import check_sfreq
 from .cleaning import NonFiniteRepair, RobustClipper
 from .filtering import BandPassFilter, Smoother
 from .standardization import ChannelStandardizer
@@ -74,6 +75,7 @@ def make_preprocessing(
     >>> pipe.fit_transform(X).shape
     (4, 3, 500)
     """
+    check_sfreq(sfreq)  # raise now, not at fit
     return Pipeline(
         [
             ("repair", NonFiniteRepair(keep_epochs=True)),

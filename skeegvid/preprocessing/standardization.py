@@ -10,7 +10,7 @@ from numbers import Real
 
 import numpy as np
 
-from ..validation import check_finite_statistics
+from ..scaling import check_finite_statistics
 from ._trials import _TrialTransformer
 
 __all__ = ["ChannelStandardizer"]
