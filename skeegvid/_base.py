@@ -12,7 +12,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._serialization import dump_module, load_module
 from .nn.data import EventCollator, EventDataset
-from .scaling import InputScaling, fit_input_scaling
+from .scaling import InputScaling, amplitude_level, check_amplitudes, fit_input_scaling
 from .validation import check_sfreq, check_trials, check_window_length
 from .windows import event_rows, event_train_val_split, to_windows, trial_index
 
@@ -253,7 +253,9 @@ class ContextEstimatorMixin:
             n_chans = bank.shape[1]
             scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
         self.input_center_, self.input_scale_ = scaling.center, scaling.scale
-        return self._scale(bank)
+        bank = self._scale(bank)
+        self.input_level_ = amplitude_level(bank, rows)  # what predict compares with
+        return bank
 
     def _scale(self, bank: np.ndarray) -> np.ndarray:
         center = getattr(self, "input_center_", None)
@@ -274,6 +276,7 @@ class ContextEstimatorMixin:
         """
         X = self._validate_predict_input(X)
         bank, counts = self._windows(X)
+        check_amplitudes(bank, counts, getattr(self, "input_level_", None), type(self).__name__)
         out = self._forward_all(self.module_, bank, counts, keys, self._events_per_batch(counts))
         return out, counts
 

@@ -117,6 +117,9 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         (Stage 1's are on ``pretrainer_``).
     input_center_, input_scale_ : ndarray of shape (n_chans,)
         The fitted input scaling.
+    input_level_ : float
+        Typical amplitude of the scaled training windows: predict warns when its
+        input is orders of magnitude off (:func:`skeegvid.scaling.check_amplitudes`).
     stages_ : list of str
         The stages that ran: ``["stage1", "stage2"]`` or ``["stage2"]``.
 

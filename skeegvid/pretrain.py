@@ -152,6 +152,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
     n_chans_, window_size_, sfreq_ : int, int, float or None
     input_center_, input_scale_ : ndarray of shape (n_chans,)
         The fitted input scaling (zeros and ones with ``scaling=None``).
+    input_level_ : float
+        Typical scaled training amplitude; transform warns for input far from it.
     backbone_class_ : type
         The resolved backbone class.
 

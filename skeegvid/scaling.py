@@ -18,7 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SCALINGS", "InputScaling", "check_finite_statistics", "fit_input_scaling"]
+__all__ = [
+    "SCALINGS",
+    "InputScaling",
+    "amplitude_level",
+    "check_amplitudes",
+    "check_finite_statistics",
+    "fit_input_scaling",
+]
 
 #: Accepted values of the estimators' ``scaling`` parameter.
 SCALINGS = ("global", "channel", None)
@@ -172,3 +179,103 @@ def check_finite_statistics(
         "their square overflows. A scale of inf would zero that channel for every later "
         "input. Remove or repair that trial (check its units; RobustClipper clips outliers)."
     )
+
+
+#: Predict-time amplitudes further than this factor from the training windows'
+#: (either way) warn. For the batch as a whole (the median window): 100 catches
+#: every unit mix-up (mV or V for µV is 1e3 or 1e6) and is far beyond
+#: session-to-session drift (a few times). For a single window: 1e3, beyond an
+#: eye blink or a movement artefact (tens of times the background EEG).
+BATCH_FACTOR = 1e2
+WINDOW_FACTOR = 1e3
+_CHUNK = 4096  # windows per pass: bounds the temporary copies
+
+
+def _window_levels(windows: np.ndarray) -> np.ndarray:
+    """Amplitude of each window: the median over channels of the mean absolute
+    deviation from the window's channel mean (robust to one flat or wild channel,
+    blind to DC offsets)."""
+    out = np.empty(len(windows))
+    for start in range(0, len(windows), _CHUNK):
+        w = windows[start : start + _CHUNK].astype(np.float64)
+        dev = np.abs(w - w.mean(axis=2, keepdims=True)).mean(axis=2)
+        out[start : start + _CHUNK] = np.median(dev, axis=1)
+    return out
+
+
+def amplitude_level(windows: np.ndarray, rows: np.ndarray | None = None) -> float:
+    """The typical amplitude of (scaled) training windows, for :func:`check_amplitudes`.
+
+    Parameters
+    ----------
+    windows : ndarray of shape (n_windows, n_chans, n_times)
+        Windows as the network sees them (after the input scaling).
+    rows : ndarray of int, optional
+        The training windows among them; all by default.
+
+    Returns
+    -------
+    float
+        The median over windows of each window's amplitude.
+    """
+    rows = np.arange(len(windows)) if rows is None else np.asarray(rows)
+    if not len(rows):
+        return 0.0
+    # windows[rows] copies: a chunk at a time.
+    levels = [_window_levels(windows[rows[i : i + _CHUNK]]) for i in range(0, len(rows), _CHUNK)]
+    levels = np.concatenate(levels)
+    return float(np.median(levels))
+
+
+def check_amplitudes(
+    windows: np.ndarray, counts: np.ndarray, fitted: float | None, estimator: str = ""
+) -> None:
+    """Warn when predict-time amplitudes are orders of magnitude off the training ones.
+
+    Such input (other units, a corrupt trial) gives confident, meaningless
+    predictions: saturated probabilities at 1e30 times the training scale.
+
+    Parameters
+    ----------
+    windows : ndarray of shape (n_windows, n_chans, n_times)
+        The windows to predict, after the fitted input scaling.
+    counts : ndarray of shape (n_trials,)
+        Windows per trial (to name the trials).
+    fitted : float or None
+        :func:`amplitude_level` of the training windows (``input_level_``);
+        None (a model saved before it existed) or 0 skips the check.
+    estimator : str, optional
+        Name put in front of the message.
+
+    Returns
+    -------
+    None
+    """
+    if fitted is None or not fitted > 0 or not len(windows):
+        return
+    ratio = _window_levels(windows) / fitted
+    batch = float(np.median(ratio))
+    wild = (ratio > WINDOW_FACTOR) | (ratio < 1 / WINDOW_FACTOR)
+    prefix = f"{estimator}: " if estimator else ""
+    if batch > BATCH_FACTOR or batch < 1 / BATCH_FACTOR:
+        if batch > 0:
+            what = (
+                f"the input's amplitudes are {batch:.3g} times those of the training data (a "
+                "unit mix-up? Volts where fit had µV is a factor of 1e-06). Give it the units "
+                f"fit was given: multiply X by about {10 ** -round(np.log10(batch)):g}."
+            )
+        else:
+            what = "the input is flat (constant windows), unlike the training data."
+        warnings.warn(
+            f"{prefix}{what} Outputs for such input are meaningless.", UserWarning, stacklevel=4
+        )
+    elif wild.any():
+        trials = np.unique(np.repeat(np.arange(len(counts)), counts)[wild])
+        warnings.warn(
+            f"{prefix}{int(wild.sum())} of {len(ratio)} window(s) (trial(s) "
+            f"{trials[:10].tolist()}{'...' if len(trials) > 10 else ''}) have amplitudes "
+            f"more than {WINDOW_FACTOR:g} times above or below the training data's (flat or "
+            "corrupt EEG?); their outputs are meaningless. Repair or leave out those trials.",
+            UserWarning,
+            stacklevel=4,
+        )

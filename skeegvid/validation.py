@@ -40,7 +40,8 @@ class TrialInfo:
     sfreq : float or None
         Sampling frequency in Hz, read from an :class:`mne.Epochs` input; None otherwise.
     ch_names : list of str or None
-        Channel names of an :class:`mne.Epochs` input; None otherwise.
+        Channel names of an :class:`mne.Epochs` input (its bad channels left out);
+        None otherwise.
     n_times : list of int
         Number of samples of each trial.
     container : {"array", "list", "object", "epochs"}
@@ -49,7 +50,11 @@ class TrialInfo:
         :class:`mne.Epochs`.
     epochs : mne.Epochs or None
         The input Epochs when ``keep_container=True``, so that the caller can give
-        Epochs back (same info, events and metadata); None otherwise.
+        Epochs back (same info, events and metadata; without its bad channels);
+        None otherwise.
+    bads : list of str
+        The channels of ``info["bads"]`` that an :class:`mne.Epochs` input had and
+        that were left out.
     """
 
     n_chans: int
@@ -58,6 +63,21 @@ class TrialInfo:
     n_times: list[int] = field(default_factory=list)
     container: str = "array"
     epochs: Any = field(default=None, repr=False, compare=False)
+    bads: list[str] = field(default_factory=list)
+
+
+def _drop_bads(X, prefix: str):
+    """``X`` without the channels of ``info["bads"]`` (a copy), and their names.
+
+    MNE's analyses leave bad channels out (``exclude="bads"``), and so do we, at
+    fit and at predict alike, so that the channel checks compare good channels.
+    """
+    bads = [ch for ch in X.info["bads"] if ch in X.ch_names]
+    if not bads:
+        return X, []
+    if len(bads) == len(X.ch_names):
+        raise ValueError(f"{prefix}Every channel of the Epochs is marked bad: {bads}.")
+    return X.copy().drop_channels(bads), bads
 
 
 def _epochs_to_array(X) -> tuple[np.ndarray, float, list[str]]:
@@ -150,7 +170,7 @@ def check_trials(
     X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
         Trials. A list (or tuple) holds variable-length trials ``(n_chans, n_times_i)``.
         An :class:`mne.Epochs` gives its ``get_data()`` (Volts), ``info["sfreq"]`` and
-        channel names.
+        channel names, without the channels of ``info["bads"]`` (as MNE's analyses).
     window_size : int, optional
         When given, every trial must hold at least one window.
     allow_nan : bool, default=False
@@ -199,9 +219,11 @@ def check_trials(
     sfreq = None
     ch_names = None
     epochs = None
+    bads: list[str] = []
     container = "array"
     if _is_epochs(X):
         container = "epochs"
+        X, bads = _drop_bads(X, prefix)
         epochs = X if keep_container else None
         X, sfreq, ch_names = _epochs_to_array(X)
     elif isinstance(X, (list, tuple)):
@@ -284,21 +306,29 @@ def check_trials(
             )
     if window_size is not None:
         check_window_length(n_times, n_chans, window_size, prefix=prefix)
+    if expected_ch_names is not None and ch_names is not None:  # the names say more
+        if list(ch_names) != list(expected_ch_names):
+            left_out = (
+                f" (info['bads'] {bads} left out: bad channels are never used; "
+                "epochs.interpolate_bads() repairs them)"
+                if bads
+                else ""
+            )
+            raise ValueError(
+                f"{prefix}Epochs have channels {list(ch_names)}{left_out}, but the estimator "
+                f"was fitted on {list(expected_ch_names)}."
+            )
     if expected_chans is not None and n_chans != expected_chans:
+        names = "" if expected_ch_names is None else f" ({list(expected_ch_names)})"
         raise ValueError(
-            f"{prefix}X has {n_chans} channels, but the estimator was fitted on {expected_chans}."
+            f"{prefix}X has {n_chans} channels, but the estimator was fitted on "
+            f"{expected_chans}{names}."
         )
     if expected_sfreq is not None and sfreq is not None and not np.isclose(sfreq, expected_sfreq):
         raise ValueError(
             f"{prefix}Epochs have sfreq={sfreq} Hz, but the estimator was fitted at "
             f"{expected_sfreq} Hz."
         )
-    if expected_ch_names is not None and ch_names is not None:
-        if list(ch_names) != list(expected_ch_names):
-            raise ValueError(
-                f"{prefix}Epochs have channels {list(ch_names)}, but the estimator was fitted "
-                f"on {list(expected_ch_names)}."
-            )
     info = TrialInfo(
         n_chans=n_chans,
         sfreq=sfreq,
@@ -306,6 +336,7 @@ def check_trials(
         n_times=n_times,
         container=container,
         epochs=epochs,
+        bads=bads,
     )
     return out, info
 
