@@ -4,6 +4,7 @@ The categories are listed in docs/reliability.md ("Bad input"); every
 ``pytest.param`` id below is one of them.
 """
 
+import re
 import warnings
 
 import numpy as np
@@ -428,3 +429,199 @@ def test_cut_events_raises_only_documented_errors(n_samples, events, window):
 def test_cut_events_rejects_negative_durations():
     with pytest.raises(ValueError, match="negative"):
         cut_events(np.zeros((2, 10)), [5], [-1], ["a"], 1)
+
+
+# ---------------------------------------- estimator input faults (issue 39, items 9-12)
+def _missing(kind, y):
+    """Labels as pandas gives them when some are missing: trial 0's is."""
+    import pandas as pd
+
+    names = np.array(["left", "right"])[y]
+    if kind == "object-nan":
+        out = names.astype(object)
+        out[0] = np.nan
+    elif kind == "object-pd-na":
+        out = names.astype(object)
+        out[0] = pd.NA
+    elif kind == "series-nan":
+        out = pd.Series(names)
+        out[0] = np.nan
+    elif kind == "series-string-na":
+        out = pd.Series(names, dtype="string")
+        out[0] = pd.NA
+    elif kind == "categorical-nan":
+        out = pd.Series(pd.Categorical(names))
+        out[0] = np.nan
+    else:  # "series-float-nan"
+        out = pd.Series(y.astype(float))
+        out[0] = np.nan
+    return out
+
+
+MISSING = [
+    "object-nan",
+    "object-pd-na",
+    "series-nan",
+    "series-string-na",
+    "categorical-nan",
+    "series-float-nan",
+]
+
+
+@pytest.mark.parametrize("kind", MISSING)
+@pytest.mark.parametrize(
+    "make", [_clf, lambda: TLPPretrainer("EEGNetv4", **FAST)], ids=["clf", "pre"]
+)
+def test_missing_labels_raise_and_say_how_to_mark_unlabelled(data, kind, make):
+    """A missing label is never a class ('nan') nor, silently, an unlabelled trial."""
+    X, y = data
+    with pytest.raises(ValueError, match=r"NaN or infinite labels \(1 of 12, e.g. trial 0") as err:
+        make().fit(X, _missing(kind, y))
+    assert "-1" in str(err.value) and "leave those trials out" in str(err.value)
+    if kind != "series-float-nan":
+        assert "None" in str(err.value)  # the object-array marker
+
+
+def test_none_stays_the_documented_unlabelled_marker(data):
+    X, y = data
+    labels = np.array(["left", "right"])[y].astype(object)
+    labels[0] = None
+    with pytest.warns(UserWarning, match="1 unlabelled trial"):
+        clf = _clf().fit(X, labels)
+    assert clf.classes_.tolist() == ["left", "right"]
+
+
+@pytest.mark.parametrize("value", [1e300, -1e300])
+def test_a_scale_that_overflows_is_refused_naming_trial_and_channel(data, value):
+    """Finite float64 values whose square overflows: ChannelStandardizer would
+    zero that channel for every later input."""
+    from skeegvid.preprocessing import ChannelStandardizer
+
+    X = _with(data[0].astype(np.float64), (3, 1, 5), value)
+    match = r"scale of channel 1 is not finite: its values reach .*\(trial 3\)"
+    with pytest.raises(ValueError, match=match):
+        ChannelStandardizer().fit(X)
+    with pytest.raises(ValueError, match=match):
+        ChannelStandardizer().fit(list(X))
+    # With unlabelled trials, the statistics come from the labelled ones: same numbering.
+    with pytest.raises(ValueError, match=match):
+        ChannelStandardizer().fit(X, np.r_[-1, data[1][1:]])
+    with pytest.raises(ValueError, match=r"channel 1 \(Cz\)"):
+        ChannelStandardizer().fit(_epochs(X))
+
+
+def test_values_beyond_float32_say_so(data, fitted):
+    X, y = data
+    X = _with(X.astype(np.float64), (3, 1, 5), 1e39)
+    match = r"1 finite value\(s\) beyond the range of float32 .*1e\+39 in trial 3, channel 1"
+    for call in (lambda: _clf().fit(X, y), lambda: fitted.predict(X)):
+        with pytest.raises(ValueError, match=match) as err:
+            call()
+        assert "NonFiniteRepair" not in str(err.value)
+    with pytest.raises(ValueError, match=r"1 finite .* \(and 1 NaN or infinite value\(s\)\)"):
+        _clf().fit(_with(X, (0, 0, 0), np.nan), y)
+
+
+@pytest.mark.parametrize("sfreq", [np.nan, np.inf, -np.inf, 0.0, -250.0])
+def test_sfreq_must_be_finite_and_positive(data, sfreq):
+    X, y = data
+    match = r"sfreq must be a finite, positive number in Hz, got "
+    for make in (
+        lambda: EEGVIDClassifier("EEGNetv4", pretrain=False, sfreq=sfreq, verbose=0),
+        lambda: TLPPretrainer("EEGNetv4", sfreq=sfreq, verbose=0),
+    ):
+        with pytest.raises(ValueError, match=match):
+            make().fit(X, y)
+    with pytest.raises(ValueError, match=match):
+        make_preprocessing(sfreq)  # at once, not at fit
+    from skeegvid.datasets import simulate_vig48
+
+    with pytest.raises(ValueError, match=match):
+        simulate_vig48(n_days=1, n_trials_per_day=2, sfreq=sfreq)
+
+
+def _amplitude_warnings(method, *args) -> list[str]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        method(*args)
+    return [str(w.message) for w in caught if "training data" in str(w.message)]
+
+
+@pytest.mark.parametrize(
+    ("factor", "multiply_by"), [(1e30, "1e-30"), (1e-6, "1e\\+06")], ids=["1e30", "volts"]
+)
+def test_predict_warns_on_amplitudes_orders_of_magnitude_off(fitted, data, factor, multiply_by):
+    X, _ = data
+    out = _amplitude_warnings(fitted.predict_proba, X.astype(np.float64) * factor)
+    assert len(out) == 1
+    assert re.search(rf"amplitudes are .* times those of the training data.*{multiply_by}", out[0])
+
+
+def test_predict_names_single_wild_trials_and_flat_input(fitted, data):
+    X, _ = data
+    wild = _with(X.astype(np.float64), 4, X[4] * 1e6)
+    (msg,) = _amplitude_warnings(fitted.predict, wild)
+    assert re.search(r"2 of 24 window\(s\) \(trial\(s\) \[4\]\)", msg)
+    (msg,) = _amplitude_warnings(fitted.predict, np.zeros_like(X))
+    assert "the input is flat" in msg
+
+
+def test_no_amplitude_warning_on_session_drift():
+    """Another session (other noise, amplitudes x0.3 to x30, offsets) gives no warning;
+    on the default path (random_state=None)."""
+    X, y = planted_trials(n_trials=12, n_windows=2, window=WIN, seed=0)
+    X_new, _ = planted_trials(n_trials=12, n_windows=2, window=WIN, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        clf = _clf(random_state=None).fit(X, y)
+        pre = TLPPretrainer("EEGNetv4", **{**FAST, "random_state": None}).fit(X, y)
+    assert clf.input_level_ > 0 and pre.input_level_ > 0
+    for drifted in (X_new, X_new * 0.3, X_new * 3, X_new * 30, X_new + 50.0, X_new[:1]):
+        assert not _amplitude_warnings(clf.predict, drifted)
+        assert not _amplitude_warnings(pre.transform, drifted)
+    assert _amplitude_warnings(pre.transform, X_new * 1e4)
+
+
+def test_saved_models_keep_the_amplitude_check(fitted, data, tmp_path):
+    from skeegvid.persistence import load, save
+
+    X, _ = data
+    again = load(save(fitted, tmp_path / "model"))
+    assert again.input_level_ == fitted.input_level_
+    assert _amplitude_warnings(again.predict, X * 1e30)
+
+
+def test_epochs_bad_channels_are_left_out_at_fit_and_predict(data):
+    """info['bads'] are not used (as in MNE's analyses), at fit and predict alike."""
+    X, y = data
+    bad = _epochs(X)
+    bad.info["bads"] = ["Cz"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        clf = _clf().fit(bad, y)
+        good = _clf().fit(_epochs(X[:, [0, 2]], ch_names=["C3", "C4"]), y)
+    assert clf.n_chans_ == 2 and clf.ch_names_ == ["C3", "C4"]
+    assert bad.info["bads"] == ["Cz"] and len(bad.ch_names) == 3  # the input is untouched
+    np.testing.assert_array_equal(clf.predict_proba(bad), good.predict_proba(bad))
+    with pytest.raises(ValueError, match=r"X has 3 channels, .* fitted on 2 \(\['C3', 'C4'\]\)"):
+        clf.predict(X)
+    other = _epochs(X)
+    other.info["bads"] = ["C4"]
+    match = r"\['C3', 'Cz'\] \(info\['bads'\] \['C4'\] left out.*interpolate_bads"
+    with pytest.raises(ValueError, match=match):
+        clf.predict(other)
+    everything = _epochs(X)
+    everything.info["bads"] = list(CH_NAMES)
+    with pytest.raises(ValueError, match="Every channel of the Epochs is marked bad"):
+        _clf().fit(everything, y)
+
+
+def test_preprocessing_leaves_bad_channels_out_too(data):
+    X, y = data
+    bad = _epochs(X.astype(np.float64))
+    bad.info["bads"] = ["Cz"]
+    prep = make_preprocessing(64.0, h_freq=20.0)
+    out = prep.fit_transform(bad)
+    assert out.shape == (12, 2, X.shape[2]) and prep["standardize"].n_chans_ == 2
+    repaired = prep["repair"].transform(bad)
+    assert repaired.ch_names == ["C3", "C4"] and repaired.info["bads"] == []

@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeegvid.validation import TrialInfo, check_grid_shape, check_labels, check_trials
+from skeegvid.validation import (
+    TrialInfo,
+    check_grid_shape,
+    check_labels,
+    check_sfreq,
+    check_trials,
+)
 
 
 def _epochs(X, sfreq=128.0):
@@ -110,3 +116,51 @@ def test_labels_and_grid_shape():
     assert check_grid_shape((2.0, 3)) == (2, 3)
     with pytest.raises(ValueError, match="at least 2 cells"):
         check_grid_shape((1, 1))
+
+
+@pytest.mark.parametrize(
+    "missing", [np.nan, float("inf"), "pd.NA", "pd.NaT"], ids=["nan", "inf", "NA", "NaT"]
+)
+def test_missing_labels_in_object_arrays_raise(missing):
+    pd = pytest.importorskip("pandas")
+    value = {"pd.NA": pd.NA, "pd.NaT": pd.NaT}.get(missing, missing)
+    y = np.array(["a", value, "b"], dtype=object)
+    with pytest.raises(ValueError, match=r"NaN or infinite labels \(1 of 3, e.g. trial 1.*None"):
+        check_labels(y, 3)
+    with pytest.raises(ValueError, match=r"NaN or infinite labels.*fillna\(-1\)"):
+        check_labels(np.array([0.0, np.nan, 1.0]), 3)
+    # None and -1 are the documented unlabelled markers, not missing values.
+    y = np.array(["a", None, "b", -1], dtype=object)
+    assert check_labels(y, 4, min_classes=0) is not None
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -1.0, 0, True, "fast", None])
+def test_check_sfreq(bad):
+    assert check_sfreq(250) == 250.0 and check_sfreq(np.float32(128.0)) == 128.0
+    assert check_sfreq(None) is None
+    with pytest.raises(ValueError, match="sfreq must be a finite, positive number in Hz"):
+        check_sfreq(bad, allow_none=False)
+
+
+def test_overflow_in_the_float32_cast_is_named(rng):
+    X = rng.standard_normal((3, 2, 10))
+    X[2, 1, 4] = -1e39
+    with pytest.raises(
+        ValueError, match=r"^X holds 1 finite .* float32 .*-1e\+39 in trial 2, channel 1, sample 4"
+    ):
+        check_trials(X)
+    with pytest.raises(ValueError, match=r"^Step: X holds 1 finite .*trial 2, channel 1"):
+        check_trials([X[0], X[1], X[2, :, :7]], estimator="Step")
+    assert check_trials(X, dtype=np.float64)[0][2, 1, 4] == -1e39  # float64 holds it
+
+
+def test_epochs_bad_channels_are_left_out(rng):
+    X = rng.standard_normal((2, 3, 64))
+    ep = _epochs(X)
+    ep.info["bads"] = ["Cz"]
+    out, info = check_trials(ep, dtype=np.float64, keep_container=True)
+    np.testing.assert_array_equal(out, X[:, [0, 2]])
+    assert info.ch_names == ["C3", "C4"] and info.bads == ["Cz"] and info.n_chans == 2
+    assert info.epochs.ch_names == ["C3", "C4"] and ep.ch_names == ["C3", "Cz", "C4"]
+    with pytest.raises(ValueError, match=r"info\['bads'\] \['Cz'\] left out"):
+        check_trials(ep, expected_chans=3, expected_ch_names=["C3", "Cz", "C4"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from skeegvid.preprocessing import ChannelStandardizer
 
@@ -30,3 +31,24 @@ def test_standardizer_ragged_matches_concatenation(rng):
     cat = np.concatenate(trials, axis=1)
     np.testing.assert_allclose(std.mean_, cat.mean(axis=1))
     np.testing.assert_allclose(std.scale_, cat.std(axis=1))
+
+
+def test_standardizer_refuses_a_scale_that_overflows(rng):
+    """A finite 1e300 squares to inf: scale_ would be inf and zero the channel forever."""
+    X = rng.standard_normal((5, 3, 40))
+    X[3, 2, 10] = 1e300
+    with pytest.raises(ValueError, match=r"scale of channel 2 is not finite.*1e\+300 \(trial 3\)"):
+        ChannelStandardizer().fit(X)
+    X[3, 2, 10] = 1e150  # its square is finite: fits, with a finite scale
+    assert np.isfinite(ChannelStandardizer().fit(X).scale_).all()
+
+
+def test_standardizer_leaves_bad_channels_of_epochs_out(rng):
+    mne = pytest.importorskip("mne")
+    X = rng.standard_normal((4, 3, 50))
+    info = mne.create_info(["C3", "Cz", "C4"], 100.0, ch_types="eeg")
+    info["bads"] = ["C4"]
+    ep = mne.EpochsArray(X, info, verbose=False)
+    std = ChannelStandardizer().fit(ep)
+    np.testing.assert_allclose(std.mean_, X[:, :2].mean(axis=(0, 2)))
+    assert std.n_chans_ == 2 and std.transform(ep).shape == (4, 2, 50)
