@@ -10,13 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeegvid.validation import (
-    TrialInfo,
-    check_grid_shape,
-    check_labels,
-    check_sfreq,
-    check_trials,
-)
+from skeegvid.validation import TrialInfo, check_grid_shape, check_labels, check_trials
 
 
 def _epochs(X, sfreq=128.0):
@@ -136,6 +130,8 @@ def test_missing_labels_in_object_arrays_raise(missing):
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -1.0, 0, True, "fast", None])
 def test_check_sfreq(bad):
+    from skeegvid.validation import check_sfreq
+
     assert check_sfreq(250) == 250.0 and check_sfreq(np.float32(128.0)) == 128.0
     assert check_sfreq(None) is None
     with pytest.raises(ValueError, match="sfreq must be a finite, positive number in Hz"):
