@@ -1,19 +1,25 @@
-"""The study's claims, tested on our runs: paired differences, intervals, signed ranks.
+"""The study's claims, tested on our runs at the unit of replication.
 
-Each claim compares two arms of a results file paired on ``(seed, subject)``:
-the same seed, split and test subject, so that the only difference is the
-arm. For each claim and level (window, trial) it reports the mean paired
-difference with a 95 % percentile-bootstrap interval over the pairs, the
-Wilcoxon signed-rank p-value over the same pairs, and how many pairs are
-positive. Beside it, at window level, the same statistics *by subject*: the
-paired difference averaged over seeds per test subject, so that a subject's
-seeds, which share its EEG and are not independent, count once. A claim is
-**held** when the window-level interval lies above 0,
-**not held** otherwise (with "opposite" when it lies below 0). A table tests
-many claims at once, so each also gets its Holm-adjusted window-level p over
-the table's claims; a claim held by its interval whose adjusted p is not below
-0.05 is marked "not after Holm", and one whose by-subject interval does not
-lie above 0 is marked "not by subject".
+Each claim compares two arms of a results file paired on ``(seed, subject)``
+within one recipe (budget): the same seed, split and test subject, so that
+the only difference is the arm. Those pairs are not independent fits
+(:mod:`~skeegvid.evaluation.replication`): a pooled protocol has one fit per
+seed and arm, so its claims are judged over seeds (a two-stage cluster
+bootstrap over seeds, then subjects within them, and a paired t-test on the
+per-seed means); within-subject and LOSO folds are fits of their own, but a
+subject's seeds share its EEG, so they are judged over subjects (a bootstrap
+that keeps each subject's seeds together, and a paired t-test on the
+per-subject means). Every claim states the fits and clusters it rests on.
+
+A claim is **held** when its window-level interval lies above 0, **not
+held** otherwise (with "opposite" when it lies below 0). A table tests many
+claims at once, so each also gets its Holm-adjusted window-level p over the
+claims of the same recipe and protocol; a claim held by its interval whose
+adjusted p is not below 0.05 is marked "not after Holm". Fewer than
+:data:`MIN_CLUSTERS` clusters give no verdict. The (seed, subject)
+pair-level statistics of earlier reports (which count every pair as
+independent, so their intervals are too narrow) are kept in a column of
+their own, named so.
 
 The claims (method §11):
 
@@ -30,16 +36,18 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .results import KEY, NA, select_rows
+from .replication import replication_stats
+from .results import NA, select_rows
 from .study import study_gain
 
 __all__ = [
+    "add_holm",
     "claim_rows",
-    "claims_section",
     "holm",
     "pair_summary",
     "paired_stats",
-    "training_section",
+    "pairs",
+    "verdict",
 ]
 
 #: Columns that pair two runs.
@@ -52,10 +60,14 @@ STUDY_TEXT = {
     "ce": "not reported (the study has no CE-only control)",
     "matched": "not reported (the study has no compute-matched baseline)",
 }
+#: Fewer clusters (seeds or subjects) than this give no verdict: a bootstrap over one
+#: or two is no interval.
+MIN_CLUSTERS = 3
+MIN_PAIRS = MIN_CLUSTERS  # the former name
 
 
 def paired_stats(deltas, *, n_boot: int = 10_000, seed: int = 0) -> dict:
-    """Summary of paired differences: mean, 95 % bootstrap interval, Wilcoxon p, k of n.
+    """Pair-level statistics: every difference counted as independent (earlier reports').
 
     Parameters
     ----------
@@ -114,44 +126,83 @@ def holm(pvalues) -> np.ndarray:
     return adjusted
 
 
-def add_holm(rows: list[dict], level: str = "window") -> list[dict]:
-    """Store the Holm-adjusted ``level`` p of each row (over all ``rows``) as ``p_holm``."""
-    adjusted = holm([r[level]["p"] for r in rows])
-    for r, p in zip(rows, adjusted, strict=True):
-        r[level]["p_holm"] = float(p)
+def add_holm(rows: list[dict], level: str = "window", by: tuple[str, ...] = ()) -> list[dict]:
+    """Store the Holm-adjusted ``level`` p of each row as ``p_holm`` and the family size.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`claim_rows` (or alike), each with a ``level`` dict holding ``p``.
+    level : str, default="window"
+        Which statistics' p is adjusted.
+    by : tuple of str, default=()
+        Keys of the rows that split them into families (e.g. protocol and
+        budget); all rows form one family without them.
+
+    Returns
+    -------
+    list of dict
+        ``rows``, with ``p_holm`` and ``family`` (tests in its family) in each ``level`` dict.
+    """
+    families: dict[tuple, list[dict]] = {}
+    for r in rows:
+        families.setdefault(tuple(r[k] for k in by), []).append(r)
+    for family in families.values():
+        adjusted = holm([r[level]["p"] for r in family])
+        size = int(np.isfinite([r[level]["p"] for r in family]).sum())
+        for r, p in zip(family, adjusted, strict=True):
+            r[level]["p_holm"], r[level]["family"] = float(p), size
     return rows
 
 
-def _pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
-    """``a - b`` per (seed, subject) at window and trial level (per-subject rows only)."""
-    cols = [*PAIR_ON, "window_accuracy", "trial_accuracy"]
+def pairs(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
+    """``a - b`` per (seed, subject) at window and trial level (per-subject rows only).
+
+    Parameters
+    ----------
+    a, b : DataFrame
+        Rows of two arms (results-file columns).
+
+    Returns
+    -------
+    DataFrame
+        :data:`PAIR_ON`, both arms' accuracies, and ``window``/``trial``: the differences.
+    """
+    on = [c for c in PAIR_ON if c in a and c in b]
+    cols = [*on, "window_accuracy", "trial_accuracy"]
     a = a[a["subject"] != "all"][cols]
     b = b[b["subject"] != "all"][cols]
-    merged = a.merge(b, on=PAIR_ON, suffixes=("", "_b"))
+    merged = a.merge(b, on=on, suffixes=("", "_b"))
     for level in ("window", "trial"):
         merged[level] = merged[f"{level}_accuracy"] - merged[f"{level}_accuracy_b"]
     return merged
 
 
-def pair_summary(pairs: pd.DataFrame) -> dict:
-    """The statistics of one comparison from its paired rows (see :func:`_pairs`).
+_pairs = pairs  # the former private name
+
+
+def pair_summary(paired: pd.DataFrame, protocol: str) -> dict:
+    """The statistics of one comparison from its paired rows (see :func:`pairs`).
 
     Parameters
     ----------
-    pairs : DataFrame
+    paired : DataFrame
         One row per (seed, subject) with the ``window`` and ``trial`` differences.
+    protocol : str
+        Its protocol, which sets the unit of replication
+        (:func:`~skeegvid.evaluation.replication.replication_stats`).
 
     Returns
     -------
     dict
-        ``window`` and ``trial``: :func:`paired_stats` over the (seed, subject)
-        pairs; ``subject``: :func:`paired_stats` of the window difference
-        averaged over seeds per subject (one value per subject).
+        ``window`` and ``trial``: :func:`~skeegvid.evaluation.replication.replication_stats`;
+        ``pairs``: :func:`paired_stats` of the window difference over the
+        (seed, subject) pairs (earlier reports' numbers).
     """
     return {
-        "window": paired_stats(pairs["window"]),
-        "trial": paired_stats(pairs["trial"]),
-        "subject": paired_stats(pairs.groupby("subject")["window"].mean()),
+        "window": replication_stats(paired, protocol, "window"),
+        "trial": replication_stats(paired, protocol, "trial"),
+        "pairs": paired_stats(paired["window"]),
     }
 
 
@@ -161,8 +212,27 @@ def _tlp(frame, model, lam="0.1", pred="rope", objective="full"):
     )
 
 
+def _comparisons(block: pd.DataFrame, model: str, study: str):
+    """(claim, arm a, arm b, study text) of every claim about one backbone."""
+    tlp, plain = _tlp(block, model), select_rows(block, model=model, pretrain="no")
+    yield "Stage 1 helps (vs plain)", tlp, plain, study
+    matched = select_rows(block, model=model, pretrain="matched")
+    yield "Stage 1 helps (vs compute-matched plain)", tlp, matched, STUDY_TEXT["matched"]
+    yield (
+        "latent prediction adds to label guidance (full vs CE-only)",
+        tlp,
+        _tlp(block, model, objective="ce"),
+        STUDY_TEXT["ce"],
+    )
+    yield "λ_cls = 0.1 beats 0", tlp, _tlp(block, model, lam="0"), STUDY_TEXT["lambda"]
+    for pred in ("lstm", "gru", "transformer"):
+        other = _tlp(block, model, pred=pred)
+        yield f"{pred} predictor beats direct supervision", other, plain, STUDY_TEXT["predictor"]
+        yield f"RoPE beats {pred}", tlp, other, STUDY_TEXT["rope"]
+
+
 def claim_rows(frame: pd.DataFrame) -> list[dict]:
-    """Every claim that the results file can test, with its paired statistics.
+    """Every claim that the results file can test, per recipe, with its statistics.
 
     Parameters
     ----------
@@ -172,173 +242,62 @@ def claim_rows(frame: pd.DataFrame) -> list[dict]:
     Returns
     -------
     list of dict
-        Per claim and backbone: ``claim``, ``model``, ``study``, the pair
-        count, and ``window``/``trial`` dicts from :func:`paired_stats`.
+        Per (dataset, protocol, budget), claim and backbone: ``dataset``,
+        ``protocol``, ``budget``, ``claim``, ``model``, ``study`` and the
+        ``window``/``trial``/``pairs`` statistics of :func:`pair_summary`.
     """
     rows = []
     if "objective" not in frame:
         frame = frame.assign(objective=[("full" if p == "yes" else NA) for p in frame["pretrain"]])
-
-    def add(claim, model, a, b, study):
-        pairs = _pairs(a, b)
-        if len(pairs):
-            rows.append({"claim": claim, "model": model, "study": study, **pair_summary(pairs)})
-
-    for (dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
+    if "budget" not in frame:
+        frame = frame.assign(budget="")
+    keys = ["dataset", "protocol", "budget"]
+    for (dataset, protocol, budget), block in frame.groupby(keys, sort=False):
         for model in dict.fromkeys(block["model"]):
-            tlp = _tlp(block, model)
             gain = study_gain(dataset, protocol, model)
             study = "–" if gain is None else f"{gain:+.2f} points"
-            add(
-                "Stage 1 helps (vs plain)",
-                model,
-                tlp,
-                select_rows(block, model=model, pretrain="no"),
-                study,
-            )
-            add(
-                "Stage 1 helps (vs compute-matched plain)",
-                model,
-                tlp,
-                select_rows(block, model=model, pretrain="matched"),
-                STUDY_TEXT["matched"],
-            )
-            add(
-                "latent prediction adds to label guidance (full vs CE-only)",
-                model,
-                tlp,
-                _tlp(block, model, objective="ce"),
-                STUDY_TEXT["ce"],
-            )
-            add(
-                "λ_cls = 0.1 beats 0", model, tlp, _tlp(block, model, lam="0"), STUDY_TEXT["lambda"]
-            )
-            plain = select_rows(block, model=model, pretrain="no")
-            for pred in ("lstm", "gru", "transformer"):
-                other = _tlp(block, model, pred=pred)
-                add(
-                    f"{pred} predictor beats direct supervision",
-                    model,
-                    other,
-                    plain,
-                    STUDY_TEXT["predictor"],
-                )
-                add(f"RoPE beats {pred}", model, tlp, other, STUDY_TEXT["rope"])
+            for claim, a, b, text in _comparisons(block, model, study):
+                paired = pairs(a, b)
+                if len(paired):
+                    rows.append(
+                        {
+                            **dict(zip(keys, (dataset, protocol, budget), strict=True)),
+                            "claim": claim,
+                            "model": model,
+                            "study": text,
+                            **pair_summary(paired, protocol),
+                        }
+                    )
     return rows
 
 
-#: How the report explains its by-subject column.
-BY_SUBJECT_TEXT = (
-    "*By subject*: the window Δ averaged over seeds per test subject, then the same "
-    "statistics over subjects; a subject's seeds share its EEG, so the pair-level p, "
-    "which counts them as independent, can be too small, and this column is the check."
-)
+def verdict(stats: dict) -> str:
+    """Held / not held from the cluster interval; a held claim is qualified by its Holm p.
 
-#: Fewer pairs than this give no verdict: a bootstrap over one or two pairs is no interval.
-MIN_PAIRS = 3
+    Parameters
+    ----------
+    stats : dict
+        :func:`~skeegvid.evaluation.replication.replication_stats` (``n``
+        clusters, ``low``, ``high``, ``p``), with ``p_holm`` once
+        :func:`add_holm` ran. Without a Holm p the raw p qualifies a held
+        claim instead: a missing value never reads as significant.
 
-
-def _verdict(stats: dict, by_subject: dict | None = None) -> str:
-    """Held / not held from the interval; a held claim is qualified by its Holm p.
-
-    Without a Holm p (:func:`add_holm` not run) the raw p qualifies it
-    instead: a missing value must never read as significant. With
-    ``by_subject`` (the same statistics over per-subject means), a held claim
-    whose by-subject interval does not lie above 0 is marked "not by subject":
-    its pairs' dependence within a subject may be what holds it.
+    Returns
+    -------
+    str
     """
     if not np.isfinite(stats["low"]):
         return "–"
-    if stats["n"] < MIN_PAIRS:
-        return f"– ({stats['n']} pair{'s' if stats['n'] != 1 else ''}: too few)"
-    if stats["high"] < 0:
-        return "**not held** (opposite)"
-    if not stats["low"] > 0:
+    if stats["n"] < MIN_CLUSTERS:
+        unit = stats.get("unit", "pair")
+        return f"– ({stats['n']} {unit}{'s' if stats['n'] != 1 else ''}: too few)"
+    if not stats["low"] > 0 and not stats["high"] < 0:
         return "**not held** (interval spans 0)"
-    if "p_holm" not in stats:
-        caveats = [] if stats["p"] < 0.05 else ["p ≥ 0.05"]
-    else:
-        caveats = [] if stats["p_holm"] < 0.05 else ["not after Holm"]
-    if by_subject is not None and by_subject["n"] >= MIN_PAIRS and not by_subject["low"] > 0:
-        caveats.append("not by subject")
-    return "**held**" + (f" ({'; '.join(caveats)})" if caveats else "")
+    p = stats.get("p_holm", stats["p"])
+    caveat = "" if p < 0.05 else ("not after Holm" if "p_holm" in stats else "p ≥ 0.05")
+    if stats["high"] < 0:
+        return "**not held** (opposite" + (f"; {caveat})" if caveat else ")")
+    return "**held**" + (f" ({caveat})" if caveat else "")
 
 
-def _fmt_p(p: float) -> str:
-    return "–" if not np.isfinite(p) else f"{p:.3g}"
-
-
-def _fmt(stats: dict) -> str:
-    if not stats["n"]:
-        return "–"
-    p = _fmt_p(stats["p"])
-    return (
-        f"{stats['mean'] * 100:+.2f} [{stats['low'] * 100:+.2f}, {stats['high'] * 100:+.2f}]"
-        f", p={p}, {stats['k']}/{stats['n']}"
-    )
-
-
-def claims_section(frame: pd.DataFrame) -> list[str]:
-    """Markdown lines: one table of the study's claims, held or not held on these runs."""
-    rows = add_holm(claim_rows(frame))
-    lines = ["## The study's claims on these runs", ""]
-    if not rows:
-        return [*lines, "No paired runs to test a claim yet.", ""]
-    lines += [
-        "Paired on (seed, subject); points; 95 % bootstrap interval over the pairs, "
-        "two-sided Wilcoxon signed-rank p over the same pairs, and positive pairs k/n. "
-        "Held = the window-level interval lies above 0. Holm p: the window-level p "
-        f"adjusted for the {sum(np.isfinite(r['window']['p']) for r in rows)} tests of this "
-        "table; a held claim whose Holm p is not below 0.05 is marked so, and one whose "
-        'by-subject interval does not lie above 0 is marked "not by subject". ' + BY_SUBJECT_TEXT,
-        "",
-        "| claim | backbone | verdict (window) | window Δ [95 % CI], p, k/n | Holm p "
-        "| window by subject: Δ [95 % CI], p, k/n | trial Δ [95 % CI], p, k/n | study |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['claim']} | {r['model']} | {_verdict(r['window'], r['subject'])} "
-            f"| {_fmt(r['window'])} "
-            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} "
-            f"| {r['study']} |"
-        )
-    return [*lines, ""]
-
-
-def training_section(frame: pd.DataFrame) -> list[str]:
-    """Markdown lines: epochs run and restored per stage, and runs that hit the cap."""
-    if "stage2_epochs" not in frame or frame["stage2_epochs"].isna().all():
-        return []
-    if "objective" not in frame:
-        frame = frame.assign(objective=NA)
-    # one row per run (a pooled run also has one row per test subject)
-    runs = frame.drop_duplicates(subset=[k for k in KEY if k in frame])
-    runs = runs.dropna(subset=["stage2_epochs"])
-    keys = ["protocol", "model", "pretrain", "lambda_cls", "predictor", "objective"]
-    lines = [
-        "## Training: epochs run and the epoch restored (mean over runs)",
-        "",
-        "| protocol | model | Stage 1 | config | runs | S1 epochs (best) | S2 epochs (best) "
-        "| S1 restored epoch 1 | hit max_epochs |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for key, g in runs.groupby(keys, sort=False, dropna=False):
-        protocol, model, pretrain, lam, pred, objective = key
-        config = "" if pretrain != "yes" else f"λ={lam}, {pred}, {objective}"
-
-        def mean(col, g=g):
-            values = pd.to_numeric(g[col], errors="coerce")
-            return "–" if values.isna().all() else f"{values.mean():.1f}"
-
-        hits = pd.Series(g["hit_max_epochs"]).astype(str).str.lower().eq("true").sum()
-        # the failure this table watches for: Stage 1 selection keeping its first epoch
-        first = pd.to_numeric(g["stage1_best_epoch"], errors="coerce")
-        restored_first = "–" if first.isna().all() else f"{int((first == 1).sum())} of {len(g)}"
-        lines.append(
-            f"| {protocol} | {model} | {pretrain} | {config} | {len(g)} "
-            f"| {mean('stage1_epochs')} ({mean('stage1_best_epoch')}) "
-            f"| {mean('stage2_epochs')} ({mean('stage2_best_epoch')}) | {restored_first} "
-            f"| {hits} of {len(g)} |"
-        )
-    return [*lines, ""]
+_verdict = verdict  # the former private name

@@ -3,7 +3,8 @@
 Rows whose ``stage1_data`` is ``"train+test"`` or whose ``label_fraction`` is
 below 1 are configurations of their own (:mod:`skeegvid.evaluation.semisupervised`);
 the study-faithful tables never include them. Here they are compared, paired
-on (seed, subject) like the study's claims (:func:`~skeegvid.evaluation.claims.paired_stats`):
+on (seed, subject) and judged at the unit of replication like the study's claims
+(:func:`~skeegvid.evaluation.claims.pair_summary`), per recipe (budget):
 
 - at each label fraction, TLP with the test EEG in Stage 1 against TLP on the
   training trials only, and against the plain network;
@@ -18,7 +19,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .claims import BY_SUBJECT_TEXT, _fmt, _fmt_p, _pairs, _verdict, add_holm, pair_summary
+from .claims import add_holm, pair_summary, pairs, verdict
+from .claims_table import fmt_interval, fmt_p, fmt_pairs, fmt_rests_on
+from .recipes import recipe_line
 from .results import full_seeds, select_rows
 
 __all__ = ["plot_label_scarcity", "unlabeled_section"]
@@ -54,32 +57,35 @@ def comparison_rows(frame: pd.DataFrame) -> list[dict]:
     Returns
     -------
     list of dict
-        ``comparison``, ``model``, ``fraction`` and the ``window`` / ``trial`` /
-        ``subject`` statistics of :func:`~skeegvid.evaluation.claims.pair_summary`.
+        ``protocol``, ``budget``, ``comparison``, ``model``, ``fraction`` and the
+        ``window`` / ``trial`` / ``pairs`` statistics of
+        :func:`~skeegvid.evaluation.claims.pair_summary`.
     """
     out = []
-    for (_dataset, protocol), block in frame.groupby(["dataset", "protocol"], sort=False):
+    keys = ["dataset", "protocol", "budget"]
+    for (_dataset, protocol, budget), block in frame.groupby(keys, sort=False):
         for model in dict.fromkeys(block["model"]):
             for frac in _fractions(block):
                 trans = _arm(block, model, frac, "yes", "train+test")
                 tlp = _arm(block, model, frac, "yes")
                 plain = _arm(block, model, frac, "no")
-                pairs = [
+                arms = [
                     ("TLP + test EEG vs TLP (train only)", trans, tlp),
                     ("TLP + test EEG vs plain", trans, plain),
                 ]
                 if frac != "1":
-                    pairs.append(("TLP vs plain on the labelled part", tlp, plain))
-                for name, a, b in pairs:
-                    p = _pairs(a, b)
+                    arms.append(("TLP vs plain on the labelled part", tlp, plain))
+                for name, a, b in arms:
+                    p = pairs(a, b)
                     if len(p):
                         out.append(
                             {
                                 "protocol": protocol,
+                                "budget": budget,
                                 "comparison": name,
                                 "model": model,
                                 "fraction": frac,
-                                **pair_summary(p),
+                                **pair_summary(p, protocol),
                             }
                         )
     return out
@@ -109,27 +115,29 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "from the seed without reading the labels) and gives the rest to Stage 1 "
         "unlabelled, while the plain network trains on the labelled part only.",
         "",
-        "| protocol | labelled | backbone | arm | n seeds | window % | trial % |",
-        "|---|---|---|---|---|---|---|",
+        recipe_line(frame),
+        "",
+        "| protocol | recipe | labelled | backbone | arm | n seeds | window % | trial % |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     # a pooled fit's own score is its "all" row; subject-wise protocols have none
     pooled = frame.loc[frame["subject"] == "all", "protocol"].unique()
     table = frame[(frame["subject"] == "all") | ~frame["protocol"].isin(pooled)]
     # a complete seed holds every fold that any arm of its protocol holds
     n_folds = (
-        table.groupby(["protocol", "model", "pretrain", "stage1_data", "seed"])["subject"]
+        table.groupby(["protocol", "budget", "model", "pretrain", "stage1_data", "seed"])["subject"]
         .nunique()
-        .groupby("protocol")
+        .groupby(["protocol", "budget"])
         .max()
     )
-    for (protocol, frac, model, arm, data), g in table.groupby(
-        ["protocol", "label_fraction", "model", "pretrain", "stage1_data"], sort=True
+    for (protocol, budget, frac, model, arm, data), g in table.groupby(
+        ["protocol", "budget", "label_fraction", "model", "pretrain", "stage1_data"], sort=True
     ):
         by_seed = g.groupby("seed")
         per_seed = by_seed[["window_accuracy", "trial_accuracy"]].mean() * 100
         # a subject-wise seed with missing folds would average other folds
         n_subjects = by_seed["subject"].nunique()
-        full = full_seeds(pd.DataFrame({"n_subjects": n_subjects}), n_folds[protocol])
+        full = full_seeds(pd.DataFrame({"n_subjects": n_subjects}), n_folds[protocol, budget])
         seeds = f"{int(full.sum())}" + (
             f" (+{int((~full).sum())} with missing folds, not in the mean)"
             if not full.all()
@@ -138,31 +146,35 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         per_seed = per_seed[full]
         name = f"{arm}{' + test EEG' if data != 'train' else ''}"
         lines.append(
-            f"| {protocol} | {float(frac) * 100:g} % | {model} | {name} | {seeds} "
+            f"| {protocol} | {budget} | {float(frac) * 100:g} % | {model} | {name} | {seeds} "
             f"| {_mean_sd(per_seed['window_accuracy'])} | {_mean_sd(per_seed['trial_accuracy'])} |"
         )
-    rows = add_holm(comparison_rows(frame))
+    rows = add_holm(comparison_rows(frame), by=("protocol", "budget"))
     lines += [
         "",
-        "Paired on (seed, subject), points, 95 % bootstrap interval, Wilcoxon p, k/n; "
-        "held = the window interval lies above 0; Holm p: the window p adjusted for "
-        "this table's comparisons (a held one not below 0.05 after it is marked so, "
-        'and one whose by-subject interval does not lie above 0, "not by subject"). '
-        + BY_SUBJECT_TEXT,
+        "Points, judged at the unit of replication as the study's claims are (see *Details* "
+        "there: pooled over seeds, within-subject and LOSO over subjects with their seeds "
+        "together; t-test on the cluster means); held = the window interval lies above 0; "
+        "Holm p: the window t-test p adjusted over this table's comparisons of the same "
+        "protocol and recipe (a held one not below 0.05 after it is marked so). *Pair-level "
+        "(earlier reports)*: every (seed, subject) pair counted as independent, too narrow, "
+        "kept to compare with earlier reports.",
         "",
-        "| protocol | comparison | labelled | backbone | verdict (window) "
-        "| window Δ [95 % CI], p, k/n | Holm p | window by subject: Δ [95 % CI], p, k/n "
-        "| trial Δ [95 % CI], p, k/n |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| protocol | recipe | comparison | labelled | backbone | verdict (window) "
+        "| window Δ [95 % CI] | t-test p | Holm p | rests on | trial Δ [95 % CI], t-test p "
+        "| pair-level (earlier reports): window Δ [95 % CI], Wilcoxon p, k/n pairs |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        w, t = r["window"], r["trial"]
         lines.append(
-            f"| {r['protocol']} | {r['comparison']} | {float(r['fraction']) * 100:g} % "
-            f"| {r['model']} | {_verdict(r['window'], r['subject'])} | {_fmt(r['window'])} "
-            f"| {_fmt_p(r['window']['p_holm'])} | {_fmt(r['subject'])} | {_fmt(r['trial'])} |"
+            f"| {r['protocol']} | {r['budget']} | {r['comparison']} "
+            f"| {float(r['fraction']) * 100:g} % | {r['model']} | {verdict(w)} "
+            f"| {fmt_interval(w)} | {fmt_p(w['p'])} | {fmt_p(w['p_holm'])} | {fmt_rests_on(w)} "
+            f"| {fmt_interval(t)}, p={fmt_p(t['p'])} | {fmt_pairs(r['pairs'])} |"
         )
     if not rows:
-        lines.append("| – | no paired runs yet | | | | | | | |")
+        lines.append("| – | – | no paired runs yet | | | | | | | | | |")
     return [*lines, ""]
 
 

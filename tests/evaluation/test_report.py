@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-
 import matplotlib
 import numpy as np
 import pytest
@@ -30,11 +28,12 @@ def test_report_numbers_and_k_of_n(results_csv, tmp_path):
     # paired Stage 1 change: window deltas +2, +3, -2 points
     (gain,) = _line(text, "| eegnet | λ=0.1, rope |")
     cells = [c.strip() for c in gain.strip("|").split("|")]
-    assert cells[2] == "+1.00 ± 2.65" and cells[3] == "2 of 3"  # window, over seeds
-    assert cells[4] == "+2.33 ± 3.06" and cells[5] == "2 of 3"  # trial, over seeds
-    assert cells[6] == "4 of 6"  # (seed, subject) pairs, window
-    assert cells[7] == "2 of 2"  # subjects (averaged over seeds), window
-    assert cells[9] == "+2.00, +3.00, -2.00" and cells[10] == "+6.41"
+    assert cells[2] == "quick"  # the recipe
+    assert cells[3] == "+1.00 ± 2.65" and cells[4] == "2 of 3"  # window, over seeds
+    assert cells[5] == "+2.33 ± 3.06" and cells[6] == "2 of 3"  # trial, over seeds
+    assert cells[7] == "4 of 6"  # (seed, subject) pairs, window
+    assert cells[8] == "2 of 2"  # subjects (averaged over seeds), window
+    assert cells[10] == "+2.00, +3.00, -2.00" and cells[11] == "+6.41"
     # subject-wise protocol: mean over subjects, study's TLP number and gain
     (within,) = _line(text, "| eegvid | yes |")
     assert "66.00 ± 0.00" in within and "73.18" in within
@@ -51,9 +50,8 @@ def test_report_leaves_the_matplotlib_backend_alone(results_csv, tmp_path, monke
     assert (tmp_path / "gains.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_claims_report_paired_statistics(results_csv, tmp_path):
+def test_claims_report_statistics_at_the_unit_of_replication(results_csv, tmp_path):
     from skeegvid.evaluation.claims import claim_rows, paired_stats
-    from skeegvid.evaluation.report import make_report
     from skeegvid.evaluation.results import _read_results
 
     stats = paired_stats([0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
@@ -67,18 +65,23 @@ def test_claims_report_paired_statistics(results_csv, tmp_path):
     frame = _read_results(results_csv)
     rows = {(r["claim"], r["model"]): r for r in claim_rows(frame)}
     pooled = rows[("Stage 1 helps (vs plain)", "eegnet")]
-    # fixture: subject 1 deltas +0.05, -0.05, +0.02; subject 2 +0.01, +0.02, -0.01
-    assert pooled["window"]["n"] == 6 and pooled["window"]["k"] == 4
-    assert pooled["window"]["mean"] == pytest.approx(0.04 / 6)
-    # by subject: each subject's three seeds average to +0.02 / 3, and count once
-    assert pooled["subject"]["n"] == 2 and pooled["subject"]["k"] == 2
-    assert pooled["subject"]["mean"] == pytest.approx(0.04 / 6)
+    # fixture: seed 0 deltas +0.05, +0.01; seed 1 -0.05, +0.02; seed 2 +0.02, -0.01
+    # pooled: three fits per arm, so three seed means, not six pairs
+    window = pooled["window"]
+    assert (window["unit"], window["n"], window["n_fits"], window["n_pairs"]) == ("seed", 3, 3, 6)
+    assert window["k"] == 2 and window["mean"] == pytest.approx(0.04 / 6)
+    # the pair-level numbers of earlier reports are kept, under their own key
+    assert pooled["pairs"]["n"] == 6 and pooled["pairs"]["k"] == 4
+    within = rows[("Stage 1 helps (vs plain)", "eegvid")]["window"]
+    assert (within["unit"], within["n"], within["n_fits"]) == ("subject", 2, 4)
     text = make_report(results_csv, tmp_path).read_text()
     assert "The study's claims on these runs" in text
-    assert "not held" in text  # the pooled fixture's interval spans 0
-    # within-subject eegvid: +6 points in every pair (the verdict cell itself, with or
-    # without the Holm qualifier, not the "not held" of another row)
-    assert re.search(r"\| \*\*held\*\*( \(not after Holm\))? \|", text)
+    (line,) = _line(text, "| bciciv2b | pooled | Stage 1 helps (vs plain) | eegnet |")
+    assert "**not held** (interval spans 0)" in line and "3 fits / 3 seeds" in line
+    # two subjects are too few clusters for a verdict, however alike their gains
+    (line,) = _line(text, "| Stage 1 helps (vs plain) | eegvid | quick |")
+    assert "– (2 subjects: too few)" in line and "4 fits / 2 subjects" in line
+    assert "pair-level (earlier reports)" in text
 
 
 def test_holm_adjusts_for_the_family_and_keeps_the_order():
@@ -105,35 +108,18 @@ def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     assert _verdict({**no_holm, "p": 0.2}) == "**held** (p ≥ 0.05)"
     assert _verdict({**no_holm, "p": float("nan")}) == "**held** (p ≥ 0.05)"
     opposite = {"n": 12, "low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}
-    assert _verdict(opposite).startswith("**not held** (opposite)")
+    assert _verdict(opposite) == "**not held** (opposite)"
+    # an interval below 0 that the t-test does not support says so too
+    assert _verdict({**opposite, "p_holm": 0.3}) == "**not held** (opposite; not after Holm)"
     # one pair is a point, not an interval: no verdict either way
     assert _verdict({**opposite, "n": 1, "low": -0.01, "high": -0.01}) == "– (1 pair: too few)"
     assert _verdict({**held, "n": 2}) == "– (2 pairs: too few)"
 
 
-def test_a_claim_held_by_its_pairs_but_not_by_subject_is_marked():
-    from skeegvid.evaluation.claims import _verdict, paired_stats
-
-    # nine subjects x five seeds: one subject's big gain, repeated over its seeds,
-    # holds the pair-level interval; over subjects it is one gain in nine
-    per_subject = np.array([3.0] + [-0.05] * 8) + np.linspace(-0.02, 0.02, 9)
-    deltas = np.tile(per_subject, 5) + np.repeat(np.linspace(-0.01, 0.01, 5), 9)
-    pairs = paired_stats(deltas)
-    by_subject = paired_stats(deltas.reshape(5, 9).mean(axis=0))
-    assert pairs["low"] > 0 and not by_subject["low"] > 0
-    assert _verdict({**pairs, "p_holm": 0.01}, by_subject) == "**held** (not by subject)"
-    assert _verdict({**pairs, "p_holm": 0.2}, by_subject) == (
-        "**held** (not after Holm; not by subject)"
-    )
-    # a by-subject interval above 0 adds nothing; too few subjects give no check
-    assert _verdict({**pairs, "p_holm": 0.01}, {**by_subject, "low": 0.1}) == "**held**"
-    assert _verdict({**pairs, "p_holm": 0.01}, {**by_subject, "n": 2}) == "**held**"
-
-
 def test_training_table_counts_the_runs_whose_stage1_kept_its_first_epoch():
     import pandas as pd
 
-    from skeegvid.evaluation.claims import training_section
+    from skeegvid.evaluation.report_tables import training_section
 
     def run(seed, pretrain, s1_best):
         return {
@@ -180,7 +166,7 @@ def test_a_subjectwise_seed_with_missing_folds_stays_out_of_the_mean(results_csv
     # the Stage 1 change table and the figure's bars treat it the same way:
     # seed 2's change (0 points) is listed, marked, and not averaged in
     change = text.split("### Stage 1 change")[-1]
-    (row,) = _line(change, "| eegvid | λ=0.1, rope |")
+    (row,) = _line(change, "| eegvid | λ=0.1, rope | quick |")
     assert "+6.00 ± 0.00" in row and "| 2 of 2 |" in row
     assert "+6.00, +6.00, (+0.00, seed 2: 1 subj., not in the mean)" in row
     # a complete grid reads as before
@@ -188,11 +174,11 @@ def test_a_subjectwise_seed_with_missing_folds_stays_out_of_the_mean(results_csv
     assert "| 2 × 2 subj. |" in plain and "60.00 ± 0.00" in plain
 
 
-def test_by_subject_statistics_count_a_subjects_seeds_once(tmp_path):
-    """Many seeds of few subjects: a small pair-level p, but no subject-level evidence."""
+def test_loso_statistics_count_a_subjects_seeds_once(tmp_path):
+    """Many seeds of few subjects: a small pair-level p, but two clusters: no verdict."""
     import pandas as pd
 
-    from skeegvid.evaluation.claims import claim_rows
+    from skeegvid.evaluation.claims import claim_rows, verdict
 
     from .conftest import _row
 
@@ -203,11 +189,12 @@ def test_by_subject_statistics_count_a_subjects_seeds_once(tmp_path):
             rows.append(_row("loso", "eegnet", "yes", seed, subject, 0.60 + gain, 0.60))
     frame = pd.DataFrame(rows)
     (claim,) = [r for r in claim_rows(frame) if r["claim"] == "Stage 1 helps (vs plain)"]
-    assert claim["window"]["n"] == 20 and claim["window"]["p"] < 0.001
-    by_subject = claim["subject"]
-    assert by_subject["n"] == 2 and by_subject["k"] == 2
-    assert by_subject["mean"] == pytest.approx(0.025)
-    assert by_subject["p"] == pytest.approx(0.5)  # two subjects: the smallest exact p
+    assert claim["pairs"]["n"] == 20 and claim["pairs"]["p"] < 0.001
+    window = claim["window"]
+    assert (window["n"], window["k"], window["n_fits"]) == (2, 2, 20)
+    assert window["mean"] == pytest.approx(0.025)
+    assert window["p_wilcoxon"] == pytest.approx(0.5)  # two subjects: the smallest exact p
+    assert verdict(window) == "– (2 subjects: too few)"
 
 
 def test_unlabeled_table_keeps_a_loso_seed_with_missing_folds_out_of_the_mean():
@@ -239,7 +226,9 @@ def test_unlabeled_table_keeps_a_loso_seed_with_missing_folds_out_of_the_mean():
     text = "\n".join(unlabeled_section(pd.DataFrame(rows)))
     (line,) = [ln for ln in text.splitlines() if "| eegnet | yes + test EEG |" in ln]
     assert "| 2 (+1 with missing folds, not in the mean) | 70.00 ± 0.00 |" in line
-    assert "window by subject" in text
+    # its one fold still enters the paired comparison, judged over subjects
+    (pair,) = [ln for ln in text.splitlines() if "TLP + test EEG vs plain" in ln]
+    assert "7 fits / 3 subjects" in pair
 
 
 def test_an_arm_whose_only_seed_is_partial_has_no_mean():
@@ -301,19 +290,25 @@ def test_an_arm_whose_only_seed_is_partial_has_no_mean():
         for subject in ("all", "1")
     ]
     text = "\n".join(unlabeled_section(pd.DataFrame(rows)))
-    (line,) = [ln for ln in text.splitlines() if "| loso | 100 % | eegnet | yes + test EEG |" in ln]
+    (line,) = [
+        ln for ln in text.splitlines() if "| loso | quick | 100 % | eegnet | yes + test EEG |" in ln
+    ]
     assert "| 0 (+1 with missing folds, not in the mean) | – |" in line
-    (line,) = [ln for ln in text.splitlines() if "| loso | 100 % | eegnet | yes |" in ln]
+    (line,) = _line(text, "| loso | quick | 100 % | eegnet | yes |")
     assert "| 2 | 60.00 ± 0.00 |" in line
     (line,) = [
-        ln for ln in text.splitlines() if "| pooled | 100 % | eegnet | yes + test EEG |" in ln
+        ln
+        for ln in text.splitlines()
+        if "| pooled | quick | 100 % | eegnet | yes + test EEG |" in ln
     ]
     assert "| 1 | 70.00 |" in line
     # its one fold still enters the paired comparison
     (pair,) = [
-        ln for ln in text.splitlines() if "| loso | TLP + test EEG vs TLP (train only)" in ln
+        ln
+        for ln in text.splitlines()
+        if "| loso | quick | TLP + test EEG vs TLP (train only)" in ln
     ]
-    assert "-20.00" in pair and "0/1" in pair
+    assert "-20.00" in pair and "1 fit / 1 subject" in pair and "0/1 |" in pair
 
 
 def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, tmp_path):
@@ -341,8 +336,8 @@ def test_a_main_report_arm_whose_only_seed_is_partial_has_no_mean(results_csv, t
     change = text.split("### Stage 1 change")[-1].split("\n## ")[0]
     (row,) = _line(change, "| shallow | λ=0.1, rope |")
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[2] == "–" and cells[6] == "0 of 1"
-    assert cells[9] == "(-20.00, seed 0: 1 subj., not in the mean)"
+    assert cells[3] == "–" and cells[7] == "0 of 1"
+    assert cells[10] == "(-20.00, seed 0: 1 subj., not in the mean)"
     assert (tmp_path / "report" / "gains.png").read_bytes()[:4] == b"\x89PNG"
     # the figure: shallow gets a tick but no bar; the complete arm keeps its two
     panels = gain_bars(_paired(_load(path), "seed"))
