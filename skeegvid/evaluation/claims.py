@@ -15,7 +15,8 @@ A claim is **held** when its window-level interval lies above 0, **not
 held** otherwise (with "opposite" when it lies below 0). A table tests many
 claims at once, so each also gets its Holm-adjusted window-level p over the
 claims of the same recipe and protocol; a claim held by its interval whose
-adjusted p is not below 0.05 is marked "not after Holm". Fewer than
+adjusted p is not below 0.05 is marked "not after Holm" (and "t-test p ≥
+0.05" where even the unadjusted t-test does not support it). Fewer than
 :data:`MIN_CLUSTERS` clusters give no verdict. The (seed, subject)
 pair-level statistics of earlier reports (which count every pair as
 independent, so their intervals are too narrow) are kept in a column of
@@ -279,8 +280,9 @@ def verdict(stats: dict) -> str:
     stats : dict
         :func:`~skeegvid.evaluation.replication.replication_stats` (``n``
         clusters, ``low``, ``high``, ``p``), with ``p_holm`` once
-        :func:`add_holm` ran. Without a Holm p the raw p qualifies a held
-        claim instead: a missing value never reads as significant.
+        :func:`add_holm` ran. A verdict by the interval whose t-test p is not
+        below 0.05 is marked "t-test p ≥ 0.05"; one whose Holm p is not, "not
+        after Holm"; a missing p never reads as significant.
 
     Returns
     -------
@@ -293,8 +295,14 @@ def verdict(stats: dict) -> str:
         return f"– ({stats['n']} {unit}{'s' if stats['n'] != 1 else ''}: too few)"
     if not stats["low"] > 0 and not stats["high"] < 0:
         return "**not held** (interval spans 0)"
-    p = stats.get("p_holm", stats["p"])
-    caveat = "" if p < 0.05 else ("not after Holm" if "p_holm" in stats else "p ≥ 0.05")
+    # the interval and the test can disagree (a bootstrap over few clusters is optimistic):
+    # the verdict says which test does not support it
+    if not stats["p"] < 0.05:
+        caveat = "t-test p ≥ 0.05"
+    elif "p_holm" in stats and not stats["p_holm"] < 0.05:
+        caveat = "not after Holm"
+    else:
+        caveat = ""
     if stats["high"] < 0:
         return "**not held** (opposite" + (f"; {caveat})" if caveat else ")")
     return "**held**" + (f" ({caveat})" if caveat else "")

@@ -103,12 +103,12 @@ STATS_TEXT = (
     "with their seeds together; paired t-test on the per-subject means). The Wilcoxon "
     "signed-rank p on the same means is given with the smallest p it can reach (≥): with 3 "
     "seeds it is 0.25 and with 5 it is 0.0625, so it cannot reach p < 0.05. Held = the "
-    "window-level interval lies above 0; Holm p: the t-test p adjusted over the claims of the "
-    "same recipe and protocol (a held claim not below 0.05 after it is marked so); fewer than "
-    f"{MIN_CLUSTERS} clusters give no verdict. With 3 seeds the bootstrap can draw only 10 "
-    "distinct sets of seeds, so its interval is optimistic; the t-test and its Holm p are "
-    "the stricter check, and a verdict they do not support is marked so. *Pair-level "
-    "(earlier reports)*: every (seed, "
+    "window-level interval lies above 0 (opposite: below 0); Holm p: the t-test p adjusted "
+    "over the claims of the same recipe and protocol (family size in brackets). A bootstrap "
+    "over few clusters is optimistic (3 seeds allow only 10 distinct draws), so the tests "
+    'qualify each verdict: "t-test p ≥ 0.05" where the unadjusted t-test does not support '
+    'it, "not after Holm" where only the adjusted one does not. Fewer than '
+    f"{MIN_CLUSTERS} clusters give no verdict. *Pair-level (earlier reports)*: every (seed, "
     "subject) pair counted as independent (bootstrap and Wilcoxon over the pairs, k/n "
     "positive pairs); those intervals are too narrow and are kept only to compare with "
     "earlier reports."

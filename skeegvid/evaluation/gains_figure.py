@@ -18,7 +18,7 @@ __all__ = ["gain_bars", "plot_gains"]
 
 
 #: Marker of each seed (cycled): a change of 0 still shows, on the zero line.
-SEED_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*")
+SEED_MARKERS = ("o", "s", "^", "v", "P", "X", "*", "h")  # no "D": the study's gain
 #: Colour of each level.
 LEVEL_COLORS = {"window": "tab:blue", "trial": "tab:orange"}
 
@@ -119,10 +119,12 @@ def plot_gains(pairs: pd.DataFrame, path: Path):
                 if not len(vals):
                     continue
                 ax.bar(i + offset, vals.mean(), width=0.3, color=color, alpha=0.35)
-                for v, s in zip(vals, entry[f"{level}_seeds"], strict=True):
+                # spread the seeds a little sideways, so that equal changes stay apart
+                spread = np.linspace(-0.09, 0.09, len(vals)) if len(vals) > 1 else [0.0]
+                for v, s, dx in zip(vals, entry[f"{level}_seeds"], spread, strict=True):
                     marker = SEED_MARKERS[s % len(SEED_MARKERS)]
-                    ax.scatter([i + offset], [v], color=color, marker=marker, s=22, zorder=3,
-                               edgecolors="black", linewidths=0.4)  # fmt: skip
+                    ax.scatter([i + offset + dx], [v], color=color, marker=marker, s=22,
+                               zorder=3, edgecolors="black", linewidths=0.4)  # fmt: skip
                     seeds.add(int(s))
             if entry["study"] is not None:
                 ax.scatter([i], [entry["study"]], marker="D", color="black", s=24, zorder=4)

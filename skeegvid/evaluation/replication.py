@@ -109,8 +109,8 @@ def _ttest_p(means: np.ndarray) -> float:
     if len(means) < 2:
         return float("nan")
     if np.ptp(means) == 0:
-        # no spread: the t statistic is undefined; a constant 0 is no evidence either way
-        return 1.0 if means[0] == 0 else float("nan")
+        # no spread: t is infinite (p -> 0) for a constant change, undefined for a constant 0
+        return 1.0 if means[0] == 0 else 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(ttest_1samp(means, 0.0).pvalue)

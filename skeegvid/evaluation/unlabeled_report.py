@@ -156,7 +156,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "there: pooled over seeds, within-subject and LOSO over subjects with their seeds "
         "together; t-test on the cluster means); held = the window interval lies above 0; "
         "Holm p: the window t-test p adjusted over this table's comparisons of the same "
-        "protocol and recipe (a held one not below 0.05 after it is marked so). *Pair-level "
+        "protocol and recipe (qualified as the claims are). *Pair-level "
         "(earlier reports)*: every (seed, subject) pair counted as independent, too narrow, "
         "kept to compare with earlier reports.",
         "",

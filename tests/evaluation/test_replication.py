@@ -124,3 +124,10 @@ def test_claims_are_judged_per_recipe_and_holm_counts_each_recipe_apart():
     assert verdict(by_budget["cpu"]["window"]).startswith("**not held**")
     assert by_budget["paper"]["window"]["family"] == 1
     assert by_budget["paper"]["pairs"]["n"] == 9  # the pair-level numbers, kept beside
+
+
+def test_a_constant_change_over_clusters_is_significant_and_a_constant_zero_is_not():
+    same = replication_stats(_pairs([0.02] * 4, [0.0] * 3), "pooled", "window")
+    assert same["p"] == 0.0 and verdict(same) == "**held**"
+    zero = replication_stats(_pairs([0.0] * 4, [0.0] * 3), "pooled", "window")
+    assert zero["p"] == 1.0 and verdict(zero) == "**not held** (interval spans 0)"
