@@ -11,12 +11,13 @@ subject's seeds share its EEG, so they are judged over subjects (a bootstrap
 that keeps each subject's seeds together, and a paired t-test on the
 per-subject means). Every claim states the fits and clusters it rests on.
 
-A claim is **held** when its window-level interval lies above 0, **not
-held** otherwise (with "opposite" when it lies below 0). A table tests many
+A claim is **held** when its window-level interval lies above 0 and its
+t-test p is below 0.05, **not held** otherwise ("opposite" when the interval
+lies below 0 with p below 0.05; an interval that the t-test does not support
+says so: a bootstrap over few clusters is optimistic). A table tests many
 claims at once, so each also gets its Holm-adjusted window-level p over the
-claims of the same recipe and protocol; a claim held by its interval whose
-adjusted p is not below 0.05 is marked "not after Holm" (and "t-test p ≥
-0.05" where even the unadjusted t-test does not support it). Fewer than
+claims of the same recipe and protocol; a held claim whose adjusted p is not
+below 0.05 is marked "not after Holm". Fewer than
 :data:`MIN_CLUSTERS` clusters give no verdict. The (seed, subject)
 pair-level statistics of earlier reports (which count every pair as
 independent, so their intervals are too narrow) are kept in a column of
@@ -280,9 +281,10 @@ def verdict(stats: dict) -> str:
     stats : dict
         :func:`~skeegvid.evaluation.replication.replication_stats` (``n``
         clusters, ``low``, ``high``, ``p``), with ``p_holm`` once
-        :func:`add_holm` ran. A verdict by the interval whose t-test p is not
-        below 0.05 is marked "t-test p ≥ 0.05"; one whose Holm p is not, "not
-        after Holm"; a missing p never reads as significant.
+        :func:`add_holm` ran. Held needs the interval above 0 *and* the
+        t-test p below 0.05 (an interval the test does not support is "not
+        held", and says so); a held claim whose Holm p is not below 0.05 is
+        marked "not after Holm"; a missing p never reads as significant.
 
     Returns
     -------
@@ -295,17 +297,15 @@ def verdict(stats: dict) -> str:
         return f"– ({stats['n']} {unit}{'s' if stats['n'] != 1 else ''}: too few)"
     if not stats["low"] > 0 and not stats["high"] < 0:
         return "**not held** (interval spans 0)"
-    # the interval and the test can disagree (a bootstrap over few clusters is optimistic):
-    # the verdict says which test does not support it
+    # a bootstrap over few clusters is optimistic: an interval the t-test does not
+    # support decides nothing (a missing p never reads as significant)
+    side = "above" if stats["low"] > 0 else "below"
     if not stats["p"] < 0.05:
-        caveat = "t-test p ≥ 0.05"
-    elif "p_holm" in stats and not stats["p_holm"] < 0.05:
-        caveat = "not after Holm"
-    else:
-        caveat = ""
-    if stats["high"] < 0:
-        return "**not held** (opposite" + (f"; {caveat})" if caveat else ")")
-    return "**held**" + (f" ({caveat})" if caveat else "")
+        return f"**not held** (interval {side} 0, t-test p ≥ 0.05)"
+    holm_caveat = "p_holm" in stats and not stats["p_holm"] < 0.05
+    if side == "below":
+        return "**not held** (opposite" + ("; not after Holm)" if holm_caveat else ")")
+    return "**held**" + (" (not after Holm)" if holm_caveat else "")
 
 
 _verdict = verdict  # the former private name

@@ -103,11 +103,12 @@ STATS_TEXT = (
     "with their seeds together; paired t-test on the per-subject means). The Wilcoxon "
     "signed-rank p on the same means is given with the smallest p it can reach (≥): with 3 "
     "seeds it is 0.25 and with 5 it is 0.0625, so it cannot reach p < 0.05. Held = the "
-    "window-level interval lies above 0 (opposite: below 0); Holm p: the t-test p adjusted "
-    "over the claims of the same recipe and protocol (family size in brackets). A bootstrap "
-    "over few clusters is optimistic (3 seeds allow only 10 distinct draws), so the tests "
-    'qualify each verdict: "t-test p ≥ 0.05" where the unadjusted t-test does not support '
-    'it, "not after Holm" where only the adjusted one does not. Fewer than '
+    "window-level interval lies above 0 and the t-test p is below 0.05 (opposite: the "
+    "interval below 0). A bootstrap over few clusters is optimistic (3 seeds allow only 10 "
+    "distinct draws), so an interval that the t-test does not support is not held, and says "
+    "so. Holm p: the t-test p adjusted over the claims of the same recipe and protocol "
+    '(family size in brackets); a held claim not below 0.05 after it is marked "not after '
+    'Holm". Fewer than '
     f"{MIN_CLUSTERS} clusters give no verdict. *Pair-level (earlier reports)*: every (seed, "
     "subject) pair counted as independent (bootstrap and Wilcoxon over the pairs, k/n "
     "positive pairs); those intervals are too narrow and are kept only to compare with "

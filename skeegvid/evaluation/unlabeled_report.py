@@ -154,9 +154,10 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "",
         "Points, judged at the unit of replication as the study's claims are (see *Details* "
         "there: pooled over seeds, within-subject and LOSO over subjects with their seeds "
-        "together; t-test on the cluster means); held = the window interval lies above 0; "
-        "Holm p: the window t-test p adjusted over this table's comparisons of the same "
-        "protocol and recipe (qualified as the claims are). *Pair-level "
+        "together; t-test on the cluster means); held = the window interval lies above 0 "
+        "and the t-test p is below 0.05; Holm p: the window t-test p adjusted over this "
+        "table's comparisons of the same protocol and recipe (a held one not below 0.05 "
+        'after it is marked "not after Holm"). *Pair-level "
         "(earlier reports)*: every (seed, subject) pair counted as independent, too narrow, "
         "kept to compare with earlier reports.",
         "",

@@ -105,16 +105,18 @@ def test_a_claim_held_by_its_interval_but_not_after_holm_is_marked():
     # no Holm p: the raw p decides, and a missing value never reads as significant
     no_holm = {k: v for k, v in held.items() if k != "p_holm"}
     assert _verdict(no_holm) == "**held**"
-    assert _verdict({**no_holm, "p": 0.2}) == "**held** (t-test p ≥ 0.05)"
-    assert _verdict({**no_holm, "p": float("nan")}) == "**held** (t-test p ≥ 0.05)"
+    assert _verdict({**no_holm, "p": 0.2}) == "**not held** (interval above 0, t-test p ≥ 0.05)"
+    assert _verdict({**no_holm, "p": float("nan")}) == (
+        "**not held** (interval above 0, t-test p ≥ 0.05)"
+    )
     # an interval the unadjusted t-test does not support says so, whatever Holm says
-    assert _verdict({**held, "p": 0.09, "p_holm": 0.09}) == "**held** (t-test p ≥ 0.05)"
+    assert _verdict({**held, "p": 0.09, "p_holm": 0.09}).startswith("**not held** (interval above")
     opposite = {"n": 12, "low": -0.02, "high": -0.01, "p": 0.01, "p_holm": 0.02}
     assert _verdict(opposite) == "**not held** (opposite)"
     # an interval below 0 that the t-test does not support says so too
     assert _verdict({**opposite, "p_holm": 0.3}) == "**not held** (opposite; not after Holm)"
     assert _verdict({**opposite, "p": 0.08, "p_holm": 0.3}) == (
-        "**not held** (opposite; t-test p ≥ 0.05)"
+        "**not held** (interval below 0, t-test p ≥ 0.05)"
     )
     # one pair is a point, not an interval: no verdict either way
     assert _verdict({**opposite, "n": 1, "low": -0.01, "high": -0.01}) == "– (1 pair: too few)"
