@@ -157,7 +157,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
         "together; t-test on the cluster means); held = the window interval lies above 0 "
         "and the t-test p is below 0.05; Holm p: the window t-test p adjusted over this "
         "table's comparisons of the same protocol and recipe (a held one not below 0.05 "
-        'after it is marked "not after Holm"). *Pair-level "
+        'after it is marked "not after Holm"). *Pair-level '
         "(earlier reports)*: every (seed, subject) pair counted as independent, too narrow, "
         "kept to compare with earlier reports.",
         "",
