@@ -21,11 +21,15 @@ Modules, one job each:
 - :mod:`~skeegvid.evaluation.runner` — :func:`run_benchmark`;
 - :mod:`~skeegvid.evaluation.results` — the results file's columns, run key,
   reading and appending;
-- :mod:`~skeegvid.evaluation.report` — :func:`make_report`;
+- :mod:`~skeegvid.evaluation.report` — :func:`make_report`, with its tables in
+  :mod:`~skeegvid.evaluation.report_tables` and each table's recipe from
+  :mod:`~skeegvid.evaluation.recipes`;
 - :mod:`~skeegvid.evaluation.gains_figure` — the report's figure of the
   paired Stage 1 change per backbone;
-- :mod:`~skeegvid.evaluation.claims` — the study's claims as paired tests
-  (bootstrap interval, Wilcoxon signed-rank, k of n);
+- :mod:`~skeegvid.evaluation.claims` — the study's claims as paired tests,
+  judged at the unit of replication (:mod:`~skeegvid.evaluation.replication`:
+  cluster bootstrap, t-test on the cluster means, the fits each rests on)
+  and tabled per recipe by :mod:`~skeegvid.evaluation.claims_table`;
 - :mod:`~skeegvid.evaluation.study` — the study's published numbers
   (package data ``study_results.json``).
 

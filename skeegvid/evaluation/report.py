@@ -29,7 +29,7 @@ from .report_tables import (
     training_section,
 )
 from .results import KEY, NA, _read_results
-from .unlabeled_report import _is_study, plot_label_scarcity, unlabeled_section
+from .unlabeled_report import is_study, plot_label_scarcity, unlabeled_section
 
 __all__ = ["make_report"]
 
@@ -126,7 +126,7 @@ def make_report(results_csv, out_dir=None) -> Path:
     everything = _load(results_csv)
     # Transductive and label-scarce runs are configurations of their own: the
     # study's tables and claims below never include them.
-    frame = everything[_is_study(everything)]
+    frame = everything[is_study(everything)]
     lines = ["# skeegvid benchmark report", "", _source_line(results_csv, frame), "", INTRO, ""]
     lines += _versions_line(everything)
     seeds = paired_runs(frame, "seed") if not frame.empty else pd.DataFrame()

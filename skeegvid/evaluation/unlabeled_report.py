@@ -24,14 +24,27 @@ from .claims_table import fmt_interval, fmt_p, fmt_pairs, fmt_rests_on
 from .recipes import recipe_line
 from .results import full_seeds, select_rows
 
-__all__ = ["plot_label_scarcity", "unlabeled_section"]
+__all__ = ["is_study", "plot_label_scarcity", "unlabeled_section"]
 
 
-def _is_study(frame: pd.DataFrame) -> pd.Series:
-    """Rows in the study's setting: Stage 1 on the training trials, every label kept."""
+def is_study(frame: pd.DataFrame) -> pd.Series:
+    """Rows in the study's setting: Stage 1 on the training trials, every label kept.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Rows of a results file (with ``stage1_data`` and ``label_fraction``).
+
+    Returns
+    -------
+    Series of bool
+    """
     return (frame["stage1_data"].astype(str) == "train") & (
         frame["label_fraction"].astype(str) == "1"
     )
+
+
+_is_study = is_study  # the former private name
 
 
 def _arm(block, model, frac, pretrain, data="train"):
@@ -103,7 +116,7 @@ def unlabeled_section(frame: pd.DataFrame) -> list[str]:
     -------
     list of str
     """
-    if _is_study(frame).all():
+    if is_study(frame).all():
         return []
     lines = [
         "## Unlabelled EEG in Stage 1 (its own configurations)",
