@@ -79,14 +79,15 @@ def _source_line(results_csv, frame: pd.DataFrame) -> str:
 
 
 def _versions_line(frame: pd.DataFrame) -> list[str]:
-    """The package versions the rows record (columns ``versions``, ``*_version``), if any."""
-    cols = [c for c in frame if re.fullmatch(r"versions?|version_.+|.+_version", str(c))]
+    """The package versions, threads and hosts the rows record, if any."""
+    pattern = r"versions?|version_.+|.+_version|threads|host"
+    cols = [c for c in frame if re.fullmatch(pattern, str(c))]
     found = [
         f"{c}: {', '.join(map(str, dict.fromkeys(frame[c].dropna().astype(str))))}"
         for c in cols
         if frame[c].notna().any()
     ]
-    return [f"Package versions recorded in the rows: {'; '.join(found)}.", ""] if found else []
+    return [f"Recorded with the rows: {'; '.join(found)}.", ""] if found else []
 
 
 def _protocol_sections(frame: pd.DataFrame, seeds: pd.DataFrame, subjects) -> list[str]:

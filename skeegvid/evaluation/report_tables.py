@@ -342,9 +342,11 @@ def training_section(frame: pd.DataFrame) -> list[str]:
     Parameters
     ----------
     frame : DataFrame
-        Study-setting rows of a results file. ``stopped_early`` (optional: the
-        compute-matched arm's own early stop came before its epoch budget) is
-        counted where the rows record it.
+        Study-setting rows of a results file. ``early_stopped`` (optional;
+        ``stopped_early`` is read too: the run's last stage ended on its
+        patience before its epoch cap, which for the compute-matched arm is
+        its Stage 1 run's epochs of both stages) is counted where the rows
+        record it.
 
     Returns
     -------
@@ -356,6 +358,7 @@ def training_section(frame: pd.DataFrame) -> list[str]:
     # one row per run (a pooled run also has one row per test subject)
     runs = frame.drop_duplicates(subset=[k for k in KEY if k in frame])
     runs = runs.dropna(subset=["stage2_epochs"])
+    stopped = "early_stopped" if "early_stopped" in runs else "stopped_early"
     rows = []
     for (protocol, model, pretrain, lam, pred, objective, budget), g in _by_arm_then_recipe(
         runs, ["protocol", *ARM]
@@ -367,11 +370,11 @@ def training_section(frame: pd.DataFrame) -> list[str]:
             [protocol, model, pretrain, _config(pretrain, lam, pred, objective), budget, len(g)]
             + [f"{_mean(g, 'stage1_epochs')} ({_mean(g, 'stage1_best_epoch')})"]
             + [f"{_mean(g, 'stage2_epochs')} ({_mean(g, 'stage2_best_epoch')})", restored_first]
-            + [_count_true(g, "hit_max_epochs"), _count_true(g, "stopped_early")]
+            + [_count_true(g, "hit_max_epochs"), _count_true(g, stopped)]
         )
     header = ["protocol", "model", "Stage 1", "config", "recipe", "runs"]
     header += ["S1 epochs run (restored)", "S2 epochs run (restored)", "S1 restored epoch 1"]
-    header += ["hit max_epochs", "own early stop first"]
+    header += ["hit max_epochs", "stopped on patience before its cap"]
     return [
         "## Training: epochs run and the epoch restored (mean over runs)",
         "",
@@ -379,8 +382,10 @@ def training_section(frame: pd.DataFrame) -> list[str]:
         "",
         *_table(header, rows),
         "",
-        "*Own early stop first*: runs whose patience stopped them before their epoch budget "
-        "(the compute-matched arm's budget is its Stage 1 run's epochs of both stages), of "
-        "the runs that record it (`–`: not recorded).",
+        "*Stopped on patience before its cap*: runs whose last stage (Stage 2, the plain "
+        "arms' only one) ended on its early stopping before its epoch cap, of the runs that "
+        "record it (`–`: not recorded). The compute-matched arm's cap is its Stage 1 run's "
+        "epochs of both stages: where it says so, the plain network's own early stop came "
+        "first (under `quick` and `cpu` that arm has no early stopping).",
         "",
     ]

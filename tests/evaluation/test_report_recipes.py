@@ -17,7 +17,7 @@ def _lines(text, *parts):
     return [ln for ln in text.splitlines() if all(p in ln for p in parts)]
 
 
-def _grid(budget, gains, *, patience, max_epochs, stopped_early=None):
+def _grid(budget, gains, *, patience, max_epochs, early_stopped=None, column="early_stopped"):
     """Pooled eegnet plain / TLP / compute-matched rows of one budget, 3 seeds x 3 subjects."""
     rows = []
     for seed, gain in enumerate(gains):
@@ -36,8 +36,8 @@ def _grid(budget, gains, *, patience, max_epochs, stopped_early=None):
                     hit_max_epochs=False,
                     objective="full" if arm == "yes" else "-",
                 )
-                if stopped_early is not None and arm == "matched":
-                    row["stopped_early"] = stopped_early[seed]
+                if early_stopped is not None and arm == "matched":
+                    row[column] = early_stopped[seed]
                 rows.append(row)
     return rows
 
@@ -46,11 +46,12 @@ def _grid(budget, gains, *, patience, max_epochs, stopped_early=None):
 def two_recipes(tmp_path):
     cpu = _grid("cpu", [0.001, -0.003, 0.002], patience=10, max_epochs=150)
     paper = _grid(
-        "paper", [0.05, 0.06, 0.055], patience=100, max_epochs=10000, stopped_early=[1, 0, 1]
+        "paper", [0.05, 0.06, 0.055], patience=100, max_epochs=10000, early_stopped=[1, 0, 1]
     )
     path = tmp_path / "results.csv"
     frame = pd.DataFrame(cpu + paper)
-    frame.loc[frame["budget"] == "cpu", "stopped_early"] = np.nan  # not recorded by older runs
+    frame.loc[frame["budget"] == "cpu", "early_stopped"] = np.nan  # not recorded by older runs
+    frame["versions"] = "skeegvid=0.1;torch=2.9.1"
     frame.to_csv(path, index=False)
     return path
 
@@ -97,7 +98,9 @@ def test_the_training_table_shows_epochs_per_arm_and_recipe_and_the_own_early_st
 ):
     text = make_report(two_recipes, tmp_path / "out").read_text()
     training = text.split("## Training")[1].split("## Figure")[0]
-    assert "own early stop first" in training and "S2 epochs run (restored)" in training
+    assert "stopped on patience before its cap" in training
+    assert "S2 epochs run (restored)" in training
+    assert "Recorded with the rows: versions: skeegvid=0.1;torch=2.9.1." in text
     (matched_paper,) = _lines(training, "| matched |", "| paper |")
     assert "| 31.0 (21.0) |" in matched_paper and matched_paper.rstrip().endswith("| 2 of 3 |")
     (matched_cpu,) = _lines(training, "| matched |", "| cpu |")
@@ -108,7 +111,7 @@ def test_the_training_table_shows_epochs_per_arm_and_recipe_and_the_own_early_st
     assert "≤ 10,000 epochs" in training and "70" not in training.split("\n\n")[1]
 
 
-def test_a_file_without_the_stopped_early_column_reports_it_as_not_recorded(tmp_path):
+def test_a_file_without_the_early_stop_column_reports_it_as_not_recorded(tmp_path):
     path = tmp_path / "results.csv"
     pd.DataFrame(_grid("cpu", [0.01, 0.0, 0.02], patience=10, max_epochs=150)).to_csv(
         path, index=False
@@ -116,6 +119,18 @@ def test_a_file_without_the_stopped_early_column_reports_it_as_not_recorded(tmp_
     text = make_report(path, tmp_path / "out").read_text()
     (matched,) = _lines(text.split("## Training")[1], "| matched |")
     assert matched.rstrip().endswith("| – |")
+    assert "Recorded with the rows" not in text
+    # the runner's column, and the other spelling, are both read
+    for column, flags, count in (
+        ("early_stopped", [0, 0, 1], "1"),
+        ("stopped_early", [1, 1, 0], "2"),
+    ):
+        rows = _grid("cpu", [0.01, 0.0, 0.02], patience=10, max_epochs=150,
+                     early_stopped=flags, column=column)  # fmt: skip
+        pd.DataFrame(rows).to_csv(path, index=False)
+        text = make_report(path, tmp_path / "out").read_text()
+        (matched,) = _lines(text.split("## Training")[1], "| matched |")
+        assert matched.rstrip().endswith(f"| {count} of 3 |")
 
 
 def test_the_gains_figure_has_a_legend_a_zero_line_and_a_marker_per_seed(two_recipes, tmp_path):
