@@ -110,7 +110,8 @@ def _warn_if_implausible(std: np.ndarray) -> None:
         warnings.warn(
             f"scaling=None but the channels' typical standard deviation is {typical:.3g}, "
             f"which looks like {unit}, not microvolts; networks train at chance on such "
-            "amplitudes. Use scaling='channel' (the default), or convert the data to µV.",
+            "amplitudes. Use scaling='global' (the default) or 'channel', or convert the "
+            "data to µV.",
             UserWarning,
             stacklevel=4,
         )
