@@ -12,6 +12,7 @@ from skorch import NeuralNet
 from skorch.callbacks import EarlyStopping, PassthroughScoring
 
 from .callbacks import EMAUpdate, SelectionScore
+from .progress import EpochTable
 
 __all__ = ["ContextNet", "make_callbacks"]
 
@@ -23,6 +24,13 @@ class ContextNet(NeuralNet):
     entries are recorded per batch as ``train_<name>`` / ``valid_<name>``
     (averaged per epoch by :class:`skorch.callbacks.PassthroughScoring`).
     """
+
+    def get_default_callbacks(self):
+        """Skorch's defaults, with :class:`~skeegvid.progress.EpochTable` as the epoch table."""
+        return [
+            (name, EpochTable() if name == "print_log" else callback)
+            for name, callback in super().get_default_callbacks()
+        ]
 
     def infer(self, x, **fit_params):
         """Move the batch to the device and run the module."""

@@ -10,18 +10,34 @@ It prints, for example::
 
     Stage 1  up to 40 epochs (early stopping may end it sooner: patience 10)
     Stage 1  epoch  7/40  train 0.512  valid 0.498  12.3 s elapsed, ~41 s left
+
+:class:`EpochTable` is the table an estimator prints with ``verbose=1``:
+skorch's :class:`~skorch.callbacks.PrintLog` cut down to the columns a reader
+follows (the losses, the score that selects the epoch, the accuracy and the
+epoch time), coloured only on a terminal.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Sequence
 from typing import TextIO
 
-from skorch.callbacks import Callback, EarlyStopping
+from skorch.callbacks import Callback, EarlyStopping, PrintLog
 
-__all__ = ["EpochProgress", "format_seconds"]
+__all__ = ["EpochProgress", "EpochTable", "format_seconds"]
+
+#: The columns :class:`EpochTable` prints, in this order, when the history has them.
+TABLE_COLUMNS: tuple[str, ...] = (
+    "epoch",
+    "train_loss",
+    "valid_loss",
+    "valid_selection",
+    "valid_acc",
+    "dur",
+)
 
 
 def format_seconds(seconds: float) -> str:
@@ -173,3 +189,91 @@ class EpochProgress(Callback):
             return ""
         best = [epoch for epoch, flag in rows if flag]
         return f"; best valid loss at epoch {best[-1]}" if best else ""
+
+
+def _use_colour(stream) -> bool:
+    """Colour only on a terminal, and never when ``NO_COLOR`` is set (no-color.org)."""
+    if os.environ.get("NO_COLOR"):
+        return False
+    isatty = getattr(stream, "isatty", None)
+    try:
+        return bool(isatty and isatty())
+    except ValueError:  # a closed stream
+        return False
+
+
+class EpochTable(PrintLog):
+    """Skorch's epoch table, narrowed to :data:`TABLE_COLUMNS` and coloured only on a terminal.
+
+    Skorch's own table prints every history column: in Stage 1 that is 13 or
+    more (each loss term for training and validation), over 250 characters
+    wide, with ANSI colour codes even in a file. This one prints the epoch,
+    the training and validation losses, the validation selection score
+    (Stage 1: the score that chooses the restored epoch), the validation
+    accuracy (Stage 2) and the epoch's duration. The best value so far of
+    each column is coloured on a terminal and marked ``*`` elsewhere.
+
+    Parameters
+    ----------
+    columns : sequence of str, default=TABLE_COLUMNS
+        History columns to print, in order (missing ones are skipped).
+    floatfmt : str, default=".4f"
+        Number format of the values.
+    """
+
+    def __init__(self, columns: Sequence[str] = TABLE_COLUMNS, floatfmt: str = ".4f"):
+        super().__init__(floatfmt=floatfmt)
+        self.columns = columns
+
+    def _sorted_keys(self, keys):
+        return [key for key in self.columns if key in keys]
+
+    def on_epoch_end(self, net, **kwargs):
+        """Print the epoch's row (and the header, the first time).
+
+        Parameters
+        ----------
+        net : skorch.NeuralNet
+            The network being trained.
+        **kwargs
+            skorch's callback arguments (unused).
+        """
+        self.history_ = net.history
+        self.colour_ = _use_colour(sys.stdout)
+        super().on_epoch_end(net, **kwargs)
+
+    def _is_best(self, row, key) -> bool:
+        if f"{key}_best" in row:
+            return bool(row[f"{key}_best"])
+        if key in ("epoch", "dur") or not isinstance(row.get(key), int | float):
+            return False
+        values = [r[key] for r in self.history_ if isinstance(r.get(key), int | float)]
+        best = max(values) if key.endswith("acc") else min(values)
+        return row[key] == best
+
+    def format_row(self, row, key, color):
+        """Format one value: the number format, and the best-so-far mark.
+
+        Parameters
+        ----------
+        row : dict
+            The epoch's history row.
+        key : str
+            The column.
+        color : str
+            The ANSI colour skorch assigned to the column.
+
+        Returns
+        -------
+        str
+        """
+        value = row[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return super().format_row(row, key, color)
+        text = f"{value}" if float(value).is_integer() else f"{value:{self.floatfmt}}"
+        if key == "epoch":
+            return text
+        best = self._is_best(row, key)
+        if getattr(self, "colour_", False):
+            return f"{color}{text}\033[0m" if best else text
+        return f"{text}*" if best else f"{text} "

@@ -139,6 +139,38 @@ def test_through_the_estimators_callbacks_and_clone_pickle(capsys):
     np.testing.assert_array_equal(restored.predict(X), clf.predict(X))
 
 
+def _fit_verbose(capsys, monkeypatch, *, tty: bool):
+    """Stage 1 + Stage 2 at verbose=1, with stdout a terminal or not."""
+    X, y = planted_trials(n_trials=24, n_windows=5, seed=1)
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: tty, raising=False)
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    stage1 = TLPPretrainer("eegvid", module_kwargs=SMALL_EEGVID, max_epochs=3, **FAST)
+    kw = {**FAST, "verbose": 1}
+    EEGVIDClassifier(
+        "eegvid", pretrain=stage1.set_params(verbose=1), max_epochs=3, random_state=0, **kw
+    ).set_params(module_kwargs=SMALL_EEGVID).fit(X, y)
+    return capsys.readouterr().out
+
+
+def test_verbose_table_is_narrow_and_plain_when_piped(capsys, monkeypatch):
+    out = _fit_verbose(capsys, monkeypatch, tty=False)
+    assert "\033[" not in out and "\x1b" not in out, out
+    lines = [line for line in out.splitlines() if line.strip()]
+    headers = [line.split() for line in lines if line.split()[:1] == ["epoch"]]
+    # Stage 1's table has its selection score; Stage 2's its accuracy; nothing else
+    assert headers[0] == ["epoch", "train_loss", "valid_loss", "valid_selection", "dur"]
+    assert headers[1] == ["epoch", "train_loss", "valid_loss", "valid_acc", "dur"]
+    assert max(len(line) for line in lines) <= 80, out
+    # without colour the best values are marked, and epoch 1 is always the best so far
+    first_rows = [lines[i + 2] for i, line in enumerate(lines) if line.split()[:1] == ["epoch"]]
+    assert all(row.split()[0] == "1" and row.count("*") >= 2 for row in first_rows), out
+
+
+def test_verbose_table_is_coloured_on_a_terminal(capsys, monkeypatch):
+    out = _fit_verbose(capsys, monkeypatch, tty=True)
+    assert "\033[" in out and "*" not in out, out
+
+
 @pytest.mark.parametrize(
     "seconds, text", [(0.04, "0.0 s"), (12.34, "12.3 s"), (125, "2 min 05 s"), (3725, "1 h 02 min")]
 )
