@@ -118,7 +118,9 @@ def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, name: str, pretrai
         TLPPretrainer(
             "eegvid",
             lr=cfg.lr_stage1,
-            callbacks=_progress(cfg, f"[{name}] Stage 1", ("train_loss", "valid_loss")),
+            callbacks=_progress(
+                cfg, f"[{name}] Stage 1", ("train_loss", "valid_loss", "valid_selection")
+            ),
             **common,
         )
         if pretrain
@@ -186,10 +188,19 @@ def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
     n_cells = grid_shape[0] * grid_shape[1]
     fig = Figure(figsize=(12, 8.5), layout="constrained")
     axes = fig.subplots(2, 2).ravel()
-    stage1 = fitted["EEG-VID"][-1].pretrainer_.history_
-    plot_history({"Stage 1": stage1}, ax=axes[0])
-    axes[0].set_title("EEG-VID Stage 1 (latent prediction)")
+    # Every curve panel marks the epoch each fit restored: Stage 1 chooses it by
+    # its validation selection score (not the raw loss), Stage 2 by its valid loss.
+    pretrainer = fitted["EEG-VID"][-1].pretrainer_
+    plot_history(
+        {"Stage 1": pretrainer.history_},
+        keys=("train_selection", "valid_selection"),
+        ax=axes[0],
+        ylabel="selection score (lower is better)",
+        selected={"Stage 1": pretrainer.selected_epoch_},
+    )
+    axes[0].set_title("EEG-VID Stage 1: the score that selects the epoch")
     stage2 = {name: pipe[-1].history_ for name, pipe in fitted.items()}
+    restored = {name: pipe[-1].selected_epoch_ for name, pipe in fitted.items()}
     plot_history(
         stage2,
         keys=("train_ce", "valid_ce"),
@@ -197,6 +208,7 @@ def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
         chance=float(np.log(n_cells)),
         chance_label=f"chance: ln {n_cells} = {np.log(n_cells):.2f}",
         ylabel="cross-entropy",
+        selected=restored,
     )
     axes[1].set_title("Stage 2 cross-entropy (lower is better)")
     plot_history(
@@ -206,6 +218,7 @@ def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
         chance=1 / n_cells,
         chance_label=f"chance: 1/{n_cells} = {100 / n_cells:.1f} %",
         ylabel="window accuracy",
+        selected=restored,
     )
     axes[2].set_title("Stage 2 validation accuracy (1-s windows)")
     axes[2].yaxis.set_major_formatter(PercentFormatter(1.0))
@@ -292,7 +305,14 @@ def _run(cfg: DemoConfig, n_threads: int) -> dict:
         f"test on day {test_day} ({len(y_te)} cues).",
         cfg.verbose,
     )
-    results: dict = {"config": asdict(cfg), "torch_threads": n_threads, "models": {}}
+    from ._provenance import provenance
+
+    results: dict = {
+        "config": asdict(cfg),
+        "torch_threads": n_threads,
+        "provenance": provenance(n_threads),
+        "models": {},
+    }
     fitted = {}
     for name, pretrain in [("EEG-VID w/o Stage 1", False), ("EEG-VID", True)]:
         t0 = time.perf_counter()
@@ -310,6 +330,10 @@ def _run(cfg: DemoConfig, n_threads: int) -> dict:
             "fit_seconds": time.perf_counter() - t0,
             "stage1_epochs": len(clf.pretrainer_.history_) if clf.pretrainer_ is not None else 0,
             "stage2_epochs": len(clf.history_),
+            "stage1_selected_epoch": (
+                clf.pretrainer_.selected_epoch_ if clf.pretrainer_ is not None else None
+            ),
+            "stage2_selected_epoch": clf.selected_epoch_,
         }
         _log(f"[{name}] done in {metrics['fit_seconds']:.0f} s", cfg.verbose)
         results["models"][name] = metrics

@@ -27,6 +27,7 @@ def plot_history(
     chance: float | None = None,
     chance_label: str = "chance",
     ylabel: str = "loss",
+    selected: dict | None = None,
 ):
     """Plot per-epoch curves of one or more skorch histories.
 
@@ -45,6 +46,10 @@ def plot_history(
         Legend entry of the chance line.
     ylabel : str, default="loss"
         Label of the y axis.
+    selected : dict, optional
+        Label -> the epoch whose weights the fit kept (e.g. an estimator's
+        ``selected_epoch_``): a dotted vertical line in the colour of that
+        label's first curve, and a dot on each of its curves at that epoch.
 
     Returns
     -------
@@ -54,13 +59,25 @@ def plot_history(
         fig, ax = _new_axes((6, 4))
     else:
         fig = ax.figure
+    selected = selected or {}
     for label, history in histories.items():
+        colour = None
         for key in keys:
             try:
-                values = history[:, key]
+                values = np.asarray(history[:, key], dtype=float)
             except KeyError:
                 continue
-            ax.plot(np.arange(1, len(values) + 1), values, label=f"{label}: {key}")
+            epochs = np.arange(1, len(values) + 1)
+            (line,) = ax.plot(epochs, values, label=f"{label}: {key}")
+            colour = colour or line.get_color()
+            epoch = selected.get(label)
+            if epoch is not None and 1 <= epoch <= len(values):
+                ax.plot(epoch, values[epoch - 1], "o", color=line.get_color(), ms=5)
+        epoch = selected.get(label)
+        if epoch is not None and colour is not None:
+            ax.axvline(
+                epoch, color=colour, ls=":", lw=1.5, label=f"{label}: restored epoch {epoch}"
+            )
     if chance is not None:
         ax.axhline(float(chance), color="0.35", ls="--", lw=1.2, label=chance_label)
     from matplotlib.ticker import MaxNLocator
