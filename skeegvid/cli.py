@@ -371,6 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .online.cli import add_online_parser
 
     add_online_parser(subparsers)
+    __import__("skeegvid.cli_model").cli_model.add_model_parsers(subparsers)  # fit, predict
     return parser
 
 

@@ -9,7 +9,9 @@ import torch
 from skeegvid.cli import build_parser, main
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["simulate"], ["benchmark"]])
+@pytest.mark.parametrize(
+    "command", [[], ["demo"], ["simulate"], ["benchmark"], ["fit"], ["predict"]]
+)
 def test_every_subcommand_has_help(command, capsys):
     with pytest.raises(SystemExit) as exit_info:
         build_parser().parse_args([*command, "--help"])
@@ -120,3 +122,88 @@ def test_smoke_demo_shows_progress_and_threads(tmp_path, capsys):
         assert f"{stage}  up to 2 epochs (early stopping may end it sooner" in text, stage
     assert " left" in text and " elapsed" in text
     assert "| EEG-VID |" in text and "Wrote " in text
+
+
+# ------------------------------------------------------------ fit and predict (issue 37)
+def _trials_npz(path, *, ragged: bool, labels: bool = True):
+    """24 planted trials of 4-5 s at 128 Hz, as `skeegvid fit` reads them."""
+    import numpy as np
+    from _data import planted_trials
+
+    X, y = planted_trials(n_trials=24, n_windows=5, window=128, strength=2.0, seed=3)
+    arrays = {"sfreq": np.float64(128.0), "ch_names": np.array(["C3", "Cz", "C4"])}
+    if labels:
+        arrays["y"] = np.array(["left", "right"])[y]
+    if ragged:  # variable-length trials end to end, with their lengths
+        trials = [x[:, : 128 * (4 + i % 2)] for i, x in enumerate(X)]
+        arrays["X"] = np.concatenate(trials, axis=1)
+        arrays["lengths"] = np.array([t.shape[1] for t in trials])
+    else:
+        arrays["X"] = X
+    np.savez(path, **arrays)
+    return path
+
+
+def test_fit_predict_and_load_give_the_same_predictions(tmp_path, capsys):
+    import csv
+
+    import numpy as np
+
+    from skeegvid.cli_model import read_trials
+    from skeegvid.persistence import load
+
+    data = _trials_npz(tmp_path / "rec.npz", ragged=True)
+    model = tmp_path / "model"
+    argv = ["fit", "--data", str(data), "--model", "eegvid", "--out", str(model)]
+    assert main([*argv, "--epochs", "2", "--patience", "2", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "Stage 1 + Stage 2" in out and f"Saved to {model}" in out, out
+    table = tmp_path / "pred.csv"
+    assert main(["predict", "--model", str(model), "--data", str(data), "--out", str(table)]) == 0
+    assert "24 trials predicted; accuracy" in capsys.readouterr().err
+    rows = list(csv.DictReader(table.open()))
+    assert [r["trial"] for r in rows] == [str(i) for i in range(24)]
+    assert set(rows[0]) == {"trial", "prediction", "p_left", "p_right", "true"}
+    trials = read_trials(data)
+    assert [x.shape[1] for x in trials.X[:2]] == [512, 640]  # the lengths were kept
+    loaded = load(model)
+    assert [r["prediction"] for r in rows] == list(loaded.predict(trials.X))
+    proba = np.array([[float(r["p_left"]), float(r["p_right"])] for r in rows])
+    np.testing.assert_allclose(proba, loaded.predict_proba(trials.X), atol=1e-6)
+
+
+def test_fit_reads_3d_trials_and_predict_needs_no_labels(tmp_path, capsys):
+    data = _trials_npz(tmp_path / "rec.npz", ragged=False)
+    model = tmp_path / "plain.zip"
+    argv = ["fit", "--data", str(data), "--model", "eegnet", "--no-pretrain", "--out", str(model)]
+    assert main([*argv, "--epochs", "1", "-q"]) == 0
+    assert "Stage 2 only" in capsys.readouterr().out and model.is_file()
+    unlabelled = _trials_npz(tmp_path / "new.npz", ragged=False, labels=False)
+    assert main(["predict", "--model", str(model), "--data", str(unlabelled)]) == 0
+    printed = capsys.readouterr()
+    assert printed.out.splitlines()[0] == "trial,prediction,p_left,p_right"
+    assert len(printed.out.splitlines()) == 25 and "accuracy" not in printed.err
+
+
+def test_fit_input_errors_are_one_line(tmp_path, capsys):
+    import numpy as np
+
+    unlabelled = _trials_npz(tmp_path / "new.npz", ragged=False, labels=False)
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, X=np.zeros((3, 100)), lengths=np.array([40, 40]), sfreq=100.0, y=[0, 1])
+    pickled = tmp_path / "pickled.npz"
+    ragged = np.empty(2, dtype=object)
+    ragged[:] = [np.zeros((3, 10)), np.zeros((3, 12))]
+    np.savez(pickled, X=ragged, sfreq=1.0)
+    for data, message in [
+        (unlabelled, "has no labels 'y'"),
+        (bad, "lengths must add up"),
+        (pickled, "is an object array (it would need pickle"),
+        (tmp_path / "missing.npz", "no such file"),
+    ]:
+        argv = ["fit", "--data", str(data), "--out", str(tmp_path / "m"), "-q"]
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
