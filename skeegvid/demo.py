@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SMOKE", "DemoConfig", "format_table", "run_demo"]
+__all__ = ["SMOKE", "DemoConfig", "format_table", "readme_table", "run_demo"]
 
 #: What :meth:`DemoConfig.smoke_test` changes: fewer days, trials and epochs.
 SMOKE: dict = dict(n_days=2, n_trials_per_day=48, max_epochs=4, patience=4)
@@ -358,23 +358,28 @@ def _run(cfg: DemoConfig, n_threads: int) -> dict:
     return results
 
 
+def _table_rows(results: dict) -> list[str]:
+    """One Markdown row per model and one for chance, in percent."""
+    c = results["chance"]
+    rows = [
+        (name, m["top1_window"], m["top5_window"], m["top1_trial"], m["top5_trial"])
+        for name, m in results["models"].items()
+    ]
+    rows.append(("chance", c["top1"], c["top5"], c["top1"], c["top5"]))
+    return [
+        "| " + " | ".join([name, *(f"{100 * v:.2f} %" for v in vals)]) + " |"
+        for name, *vals in rows
+    ]
+
+
 def format_table(results: dict) -> str:
     """The demo's results as a Markdown table."""
-    chance = results["chance"]
     lines = [
         "",
         "| model (cross-day test) | Top-1 window | Top-5 window | Top-1 trial | Top-5 trial |",
         "|---|---|---|---|---|",
+        *_table_rows(results),
     ]
-    for name, m in results["models"].items():
-        lines.append(
-            f"| {name} | {100 * m['top1_window']:.2f} % | {100 * m['top5_window']:.2f} % | "
-            f"{100 * m['top1_trial']:.2f} % | {100 * m['top5_trial']:.2f} % |"
-        )
-    lines.append(
-        f"| chance | {100 * chance['top1']:.2f} % | {100 * chance['top5']:.2f} % | "
-        f"{100 * chance['top1']:.2f} % | {100 * chance['top5']:.2f} % |"
-    )
     sel = results.get("selection")
     if sel:
         lines += [
@@ -385,4 +390,35 @@ def format_table(results: dict) -> str:
             f"trial {100 * sel['trial_selection_accuracy']:.2f} %, "
             f"chance {100 * sel['chance']:.2f} %.",
         ]
+    return "\n".join(lines)
+
+
+def readme_table(results: dict) -> str:
+    """The README's demo section body, rendered from a ``results.json``.
+
+    ``benchmarks/demo_table.py`` writes it between the README's
+    ``<!-- demo-table -->`` markers from ``benchmarks/results/demo.json``, and a
+    test checks that the two agree.
+
+    Parameters
+    ----------
+    results : dict
+        What :func:`run_demo` returned (or wrote to ``results.json``).
+
+    Returns
+    -------
+    str
+        A Markdown table and one line on the candidate selection.
+    """
+    sel = results["selection"]
+    lines = [
+        "| model | Top-1 | Top-5 | Top-1 trial | Top-5 trial |",
+        "|---|---|---|---|---|",
+        *_table_rows(results),
+        "",
+        f"4-object candidate selection with EEG-VID: "
+        f"{100 * sel['window_selection_accuracy']:.1f} % of windows "
+        f"({100 * sel['trial_selection_accuracy']:.1f} % of trials) against "
+        f"{100 * sel['chance']:.0f} % chance.",
+    ]
     return "\n".join(lines)
