@@ -78,30 +78,37 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         AdamW settings of Stage 2 (method §10).
     batch_size : int, default=64
         Windows per batch (converted to whole events).
-    max_epochs : int, default=300
-    patience : int, default=100
-        Early stopping on the validation loss (best weights restored).
+    max_epochs, patience : int, default=300, 100
+        Epoch cap of each stage (the study allowed up to 10,000 on a GPU), and
+        early stopping on the validation loss (best weights restored).
     val_ratio : float, default=0.2
         Fraction of whole training events held out for validation.
     decision : {"trial", "vote", "last"}, default="trial"
         Trial decision from the window decisions: the mean of the windows'
         log-probabilities, a majority vote, or the last window alone.
     n_history : int, default=4
+        History length K: a decision sees its window and the ``K - 1`` before.
     window_size : int, optional
         One second at ``sfreq`` by default (see :class:`TLPPretrainer`).
     sfreq : float, optional
+        Sampling rate of array input (Epochs carry their own); sets the 1-s window.
     scaling : {"global", "channel"} or None, default="global"
         Input standardisation fitted on the training windows (see
         :class:`TLPPretrainer`); Volts and microvolts give the same model.
     latent_dim : int, default=128
+        Width ``d`` of the latent states.
     decoder_dropout : float, default=0.1
         Dropout of the EEG-VID decoder ``C_omega``.
     device : str, default="cpu"
+        Torch device of both stages, e.g. ``"cuda"``.
     random_state : int, RandomState or None
+        Seeds the split, initialisation and shuffling of both stages.
     verbose : int, default=1
+        ``1`` prints a short epoch table per stage (colour on a terminal only).
     callbacks : list, optional
         Extra skorch callbacks for Stage 2.
     module_kwargs : dict, optional
+        Extra arguments of the backbone's constructor (e.g. ``emb_dim``).
 
     Attributes
     ----------
@@ -226,6 +233,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         Parameters
         ----------
         X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Training trials (variable lengths allowed), in any unit.
         y : array-like of shape (n_trials,)
             Labels of any type; at least two classes. ``-1`` (``None`` in an
             object array, see :mod:`skeegvid.labels`) marks an unlabelled

@@ -261,10 +261,13 @@ class WindowDecisionMixin:
         Parameters
         ----------
         X : trials
+            Test trials, as ``fit`` takes them.
         y : array-like of shape (n_trials,)
+            Their true labels.
         k : int, default=5
             Clipped to the number of classes.
         level : {"window", "trial"}, default="window"
+            Score every 1-s window, or each trial's decision.
 
         Returns
         -------

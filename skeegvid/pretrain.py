@@ -403,6 +403,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         Parameters
         ----------
         X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials with the fitted channels and sampling rate.
 
         Returns
         -------
@@ -421,6 +422,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         Parameters
         ----------
         X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials with the fitted channels and sampling rate.
 
         Returns
         -------

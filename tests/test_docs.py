@@ -37,6 +37,9 @@ PUBLIC = [
 #: numpydoc checks: a docstring; every parameter documented and no unknown
 #: one; a Returns section for functions and methods that return something.
 CHECKS = {"GL08", "PR01", "PR02", "RT01"}
+#: Also checked for the public estimators and their methods: each parameter has a
+#: description (a bare ``name : type`` line passes PR01 and says nothing).
+ESTIMATOR_CHECKS = CHECKS | {"PR07"}
 #: skorch's callback hooks: not shown on the API pages (docs/conf.py skips them).
 _SKORCH_HOOKS = {
     f"on_{when}_{edge}" for when in ("train", "epoch", "batch", "grad") for edge in ("begin", "end")
@@ -137,11 +140,22 @@ def _api_objects():
 _KNOWN_GAPS: dict[str, str] = {}
 
 
+def _is_estimator(path: str) -> bool:
+    """A scikit-learn estimator class of skeegvid's, or one of its methods."""
+    from sklearn.base import BaseEstimator
+
+    obj = _resolve(path)
+    if not inspect.isclass(obj):
+        obj = _resolve(path.rpartition(".")[0])
+    return inspect.isclass(obj) and issubclass(obj, BaseEstimator)
+
+
 def _errors(path, obj, kind):
     from numpydoc.validate import validate
 
     result = validate(path)
-    errors = [(code, msg) for code, msg in result["errors"] if code in CHECKS]
+    checks = ESTIMATOR_CHECKS if _is_estimator(path) else CHECKS
+    errors = [(code, msg) for code, msg in result["errors"] if code in checks]
     if path in _KNOWN_GAPS:
         errors = [e for e in errors if e[0] not in ("PR01", "RT01")]
     if kind == "class":
