@@ -32,6 +32,7 @@ from urllib.parse import urlsplit
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))  # the checkout's skeegvid, installed or not
+sys.path.insert(0, str(HERE / "_scripts"))  # method_refs: "method §N" links
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -56,6 +57,7 @@ extensions = [
     "numpydoc",
     "myst_parser",
     "sphinx_gallery.gen_gallery",
+    "method_refs",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

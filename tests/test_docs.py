@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import inspect
 import re
 from pathlib import Path
@@ -201,3 +202,34 @@ def test_docs_build_configuration():
 def test_user_guide_does_not_cite_spec(page):
     """The user guide cites the method page, never the unshipped spec file."""
     assert "SPEC" not in page.read_text()
+
+
+def _method_refs():
+    spec = importlib.util.spec_from_file_location(
+        "method_refs", ROOT / "docs" / "_scripts" / "method_refs.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_method_citations_become_links():
+    link = _method_refs().link_citations
+    assert link("(method §6)") == "(method :ref:`§6 <method-6>`)"
+    assert link("method §5, §7 and §9–§10.") == (
+        "method :ref:`§5 <method-5>`, :ref:`§7 <method-7>` and "
+        ":ref:`§9 <method-9>`–:ref:`§10 <method-10>`."
+    )
+    assert link("method §3, step 2") == "method :ref:`§3 <method-3>`, step 2"
+    assert link("SPEC §6, method §N, §6 alone") == "SPEC §6, method §N, §6 alone"
+
+
+def test_every_cited_method_section_exists():
+    """Each "method §N" in the package's docstrings has a heading "N. ..." in docs/method.md."""
+    refs = _method_refs()
+    headings = set(re.findall(r"^##\s+(\d+)\.\s", (ROOT / "docs" / "method.md").read_text(), re.M))
+    cited = set()
+    for path in (ROOT / "skeegvid").rglob("*.py"):
+        for match in refs.CITATION.finditer(path.read_text(encoding="utf-8")):
+            cited |= set(refs.SECTION.findall(match[1]))
+    assert cited and cited <= headings, sorted(cited - headings)
