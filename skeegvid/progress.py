@@ -270,7 +270,7 @@ class EpochTable(PrintLog):
         value = row[key]
         if isinstance(value, bool) or not isinstance(value, int | float):
             return super().format_row(row, key, color)
-        text = f"{value}" if float(value).is_integer() else f"{value:{self.floatfmt}}"
+        text = f"{value}" if isinstance(value, int) else f"{value:{self.floatfmt}}"
         if key == "epoch":
             return text
         best = self._is_best(row, key)
