@@ -57,7 +57,7 @@ def _add_demo(subparsers) -> None:
             "Train EEG-VID with and without Stage 1 on simulated VIG-48 recording days, "
             "test on a held-out day, report Top-1/Top-5 window and trial accuracy against "
             "chance and the 4-object candidate selection accuracy; write a JSON and figures. "
-            "About 4 min on 2 CPU cores with the defaults; --smoke runs every step in "
+            "About 2.5 min of CPU time with the defaults; --smoke runs every step in "
             "under a minute."
         ),
     )

@@ -31,7 +31,7 @@ SMOKE: dict = dict(n_days=2, n_trials_per_day=48, max_epochs=4, patience=4)
 
 @dataclass
 class DemoConfig:
-    """Size and training budget of the demo (defaults: about 4 min on 2 CPU cores).
+    """Size and training budget of the demo (defaults: about 2.5 min of CPU time).
 
     ``threads`` is the number of torch threads during the demo (restored
     afterwards); ``None`` keeps torch's setting. ``verbose``: 0 prints
