@@ -170,7 +170,8 @@ def _run_fit(args) -> int:
     print(
         f"Fitting {args.model} ({NETWORKS[args.model]}, {stage}) on {len(trials)} trials at "
         f"{trials.sfreq:g} Hz, classes {sorted(set(np.asarray(trials.y).tolist()))}; "
-        f"budget {args.budget}: up to {epochs} epochs per stage, seed {args.seed}.",
+        f"budget {args.budget}: up to {epochs} epoch{'s' * (epochs != 1)} per stage, "
+        f"seed {args.seed}.",
         flush=True,
     )
     with _threads(args):
