@@ -207,3 +207,20 @@ def test_fit_input_errors_are_one_line(tmp_path, capsys):
         assert exit_info.value.code == 2
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.realdata
+def test_fit_and_predict_on_the_local_2b_export(tmp_path, capsys):
+    from skeegvid.config import data_dir
+
+    try:
+        data_dir(subfolder="bciciv2b")
+    except FileNotFoundError:
+        pytest.skip("BCI IV-2b export (../shared/data or SKEEGVID_DATA) absent")
+    model = tmp_path / "m.zip"
+    argv = ["fit", "--data", "bciciv2b", "--subjects", "1", "--sessions", "01T", "--model"]
+    assert main([*argv, "eegnet", "--epochs", "1", "--out", str(model), "-q"]) == 0
+    assert "on 120 trials at 250 Hz" in capsys.readouterr().out
+    argv = ["predict", "--dataset", "bciciv2b", "--subjects", "1", "--sessions", "02T"]
+    assert main([*argv, "--model", str(model)]) == 0
+    assert "120 trials predicted; accuracy" in capsys.readouterr().err
