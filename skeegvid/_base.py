@@ -10,7 +10,7 @@ import torch
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
-from ._serialization import dump_module, load_module
+from ._serialization import dump_module, load_module, upgrade_state
 from .nn.data import EventCollator, EventDataset
 from .scaling import InputScaling, fit_input_scaling
 from .validation import check_trials, check_window_length
@@ -255,10 +255,7 @@ class ContextEstimatorMixin:
         return self._scale(bank)
 
     def _scale(self, bank: np.ndarray) -> np.ndarray:
-        center = getattr(self, "input_center_", None)
-        if center is None:  # saved before input scaling existed
-            return bank
-        return InputScaling(center=center, scale=self.input_scale_).apply(bank)
+        return InputScaling(center=self.input_center_, scale=self.input_scale_).apply(bank)
 
     def _windows(self, X):
         """Cut validated trials into windows and apply the fitted input scaling."""
@@ -339,6 +336,7 @@ class ContextEstimatorMixin:
         return state
 
     def __setstate__(self, state):
+        upgrade_state(state)  # a pickle from an older skeegvid
         for name, value in list(state.items()):
             if isinstance(value, _PickledModule):
                 state[name] = load_module(value.payload)

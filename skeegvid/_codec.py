@@ -1,26 +1,31 @@
 """The safe format's encoding: estimators <-> JSON-able data, tensors and arrays.
 
 Used by :mod:`skeegvid.persistence`, which writes and reads the files.
-Classes and functions are stored by reference and imported back only from
-:data:`TRUSTED_MODULES`; networks are rebuilt by their estimator
-(``est._rebuild_module()``) and get their weights from the safetensors file.
+Classes and functions are stored by reference; :func:`save` writes classes from
+:data:`TRUSTED_MODULES`, and the reader imports only what the exact allow-list
+of :mod:`skeegvid._allowlist` (or the caller) trusts. Networks are rebuilt by
+their estimator (``est._rebuild_module()``) and get their weights from the
+safetensors file, after a shape check on torch's meta device.
 """
 
 from __future__ import annotations
 
-import importlib
 import inspect
+import re
 import types
 import warnings
 from typing import Any
 
 import numpy as np
 
-__all__ = ["TRUSTED_MODULES", "Reader", "Writer"]
+from ._allowlist import resolve
+
+__all__ = ["TRUSTED_MODULES", "Reader", "Writer", "references"]
 
 #: Arrays with more elements than this go to ``arrays.safetensors``.
 _INLINE_SIZE = 1024
-#: Top-level packages whose classes :func:`load` may import and construct.
+#: Top-level packages whose classes :func:`save` writes (what :func:`load` accepts is the
+#: allow-list of :mod:`skeegvid._allowlist`).
 TRUSTED_MODULES = ("skeegvid", "sklearn", "braindecode", "skorch", "torch", "numpy")
 _KIND = "__kind__"
 
@@ -50,35 +55,6 @@ def _function_ref(func, where: str) -> dict:
             "Use pickle, or pass a built-in one."
         )
     return {_KIND: "function", "module": module, "qualname": qualname}
-
-
-def _import_function(ref: dict):
-    module, qualname = ref["module"], ref["qualname"]
-    if (module, qualname) == ("builtins", "print"):
-        return print
-    obj = _import_trusted(module, qualname)
-    if not callable(obj) or isinstance(obj, type):
-        raise ValueError(f"{module}.{qualname} is not a function.")
-    return obj
-
-
-def _import_class(ref: dict) -> type:
-    obj = _import_trusted(ref["module"], ref["qualname"])
-    if not isinstance(obj, type):
-        raise ValueError(f"{ref['module']}.{ref['qualname']} is not a class.")
-    return obj
-
-
-def _import_trusted(module: str, qualname: str):
-    if not _is_trusted(module):
-        raise ValueError(
-            f"The file names {module}.{qualname}, outside the trusted packages "
-            f"{TRUSTED_MODULES}; refusing to import it."
-        )
-    obj: Any = importlib.import_module(module)
-    for part in qualname.split("."):
-        obj = getattr(obj, part)
-    return obj
 
 
 def _init_params(obj) -> dict:
@@ -222,11 +198,81 @@ class Writer:
 
 
 # ----------------------------------------------------------------------------- reading
+#: dtypes a file may give its arrays and scalars (no void, datetime or structured dtypes).
+_DTYPE = re.compile(r"[<>|=]?([biufUSO])(\d{0,7})\Z")
+_MAX_ITEMSIZE = 1 << 20
+_DUNDER = re.compile(r"__.*\Z")
+
+
+def references(data) -> list[tuple[str, str, str]]:
+    """Every ``(role, module, qualname)`` a decoded manifest tree names; imports nothing.
+
+    Roles: ``"object"`` (a class built from the file's parameters), ``"class"``
+    (a class as a value), ``"function"``.
+    """
+    out, stack = [], [data]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list):
+            stack.extend(item)
+            continue
+        if not isinstance(item, dict):
+            continue
+        kind = item.get(_KIND)
+        if kind in ("class", "function"):
+            out.append((kind, item.get("module"), item.get("qualname")))
+        elif kind == "object":
+            cls = item.get("class")
+            cls = cls if isinstance(cls, dict) else {}
+            out.append(("object", cls.get("module"), cls.get("qualname")))
+            stack.extend(v for k, v in item.items() if k != "class")
+            continue
+        stack.extend(item.values())
+    return out
+
+
+def _dtype(spec, *, allow_object: bool) -> np.dtype:
+    match = _DTYPE.match(spec) if isinstance(spec, str) else None
+    if match is None or (match.group(1) == "O" and not allow_object):
+        raise ValueError(f"dtype {str(spec)[:40]!r} is not one the safe format writes.")
+    dtype = np.dtype(spec)
+    if dtype.itemsize > _MAX_ITEMSIZE:
+        raise ValueError(f"dtype {spec!r} is too large ({dtype.itemsize} bytes per item).")
+    return dtype
+
+
+def _shape(shape, n_items: int) -> tuple[int, ...]:
+    ok = isinstance(shape, list) and len(shape) <= 32
+    ok = ok and all(type(n) is int and n >= 0 for n in shape)
+    if not ok or int(np.prod(shape, dtype=object)) != n_items:
+        raise ValueError(f"array shape {str(shape)[:80]} does not fit its {n_items} items.")
+    return tuple(shape)
+
+
+def _fields(data, name: str) -> dict:
+    if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
+        raise ValueError(f"{name} must be a mapping of names.")
+    return data
+
+
 class Reader:
-    def __init__(self, weights: dict, arrays: dict, device: str | None):
+    """Turns a manifest tree back into objects; every reference was checked by the caller.
+
+    Parameters
+    ----------
+    weights, arrays : dict
+        The safetensors contents.
+    device : str or None
+        Torch device of the networks.
+    trusted : list, optional
+        Names the caller trusts beyond the allow-list (see :mod:`skeegvid._allowlist`).
+    """
+
+    def __init__(self, weights: dict, arrays: dict, device: str | None, trusted=None):
         self.weights = weights
         self.arrays = arrays
         self.device = device
+        self.trusted = trusted
         self._memo: dict[int, Any] = {}
 
     def decode(self, data):
@@ -236,23 +282,18 @@ class Reader:
             return data
         kind = data.get(_KIND)
         if kind == "scalar":
-            return np.array(data["value"], dtype=np.dtype(data["dtype"]))[()]
+            value = data.get("value")
+            if type(value) not in (bool, int, float, str):
+                raise ValueError("a scalar's value must be a number or a string.")
+            return np.array(value, dtype=_dtype(data.get("dtype"), allow_object=False))[()]
         if kind == "ndarray":
-            if "key" in data:
-                return np.array(self.arrays[data["key"]])
-            dtype = np.dtype(data["dtype"])
-            items = [self.decode(v) for v in data["data"]]
-            if dtype.kind == "O":
-                arr = np.empty(len(items), dtype=object)
-                arr[:] = items
-                return arr.reshape(data["shape"])
-            return np.array(items, dtype=dtype).reshape(data["shape"])
+            return self._array(data)
         if kind == "tensor":
+            if data.get("key") not in self.weights:
+                raise ValueError(f"tensor {str(data.get('key'))[:40]!r} is not in the weights.")
             return self.weights[data["key"]].clone()
-        if kind == "class":
-            return _import_class(data)
-        if kind == "function":
-            return _import_function(data)
+        if kind in ("class", "function"):
+            return resolve(kind, data["module"], data["qualname"], self.trusted)
         if kind == "history":
             from skorch.history import History
 
@@ -260,28 +301,91 @@ class Reader:
         if kind == "tuple":
             return tuple(self.decode(v) for v in data["items"])
         if kind == "dict":
-            return dict(zip(self.decode(data["keys"]), self.decode(data["values"])))
+            keys, values = self.decode(data["keys"]), self.decode(data["values"])
+            if not isinstance(keys, list) or not isinstance(values, list):
+                raise ValueError("a dict entry needs lists of keys and values.")
+            return dict(zip(keys, values, strict=True))
         if kind == "ref":
+            if data.get("id") not in self._memo:
+                raise ValueError(f"reference to unknown object {str(data.get('id'))[:20]}.")
             return self._memo[data["id"]]
         if kind == "object":
             return self._object(data)
         raise ValueError(f"Unknown entry in the save file: {str(data)[:200]}")
 
+    def _array(self, data: dict) -> np.ndarray:
+        if "key" in data:
+            if data["key"] not in self.arrays:
+                raise ValueError(f"array {str(data['key'])[:40]!r} is not in the array file.")
+            return np.array(self.arrays[data["key"]])
+        dtype = _dtype(data.get("dtype"), allow_object=True)
+        if not isinstance(data.get("data"), list):
+            raise ValueError("an inline array needs a list of data.")
+        items = [self.decode(v) for v in data["data"]]
+        shape = _shape(data.get("shape"), len(items))
+        if dtype.kind == "O":
+            arr = np.empty(len(items), dtype=object)
+            arr[:] = items
+            return arr.reshape(shape)
+        if not all(type(v) in (bool, int, float, str) for v in items):
+            raise ValueError(f"an array of dtype {dtype} holds non-numbers.")
+        return np.array(items, dtype=dtype).reshape(shape)
+
     def _object(self, data: dict):
-        cls = _import_class(data["class"])
-        params = {k: self.decode(v) for k, v in data["params"].items()}
-        obj = cls(**params)
-        self._memo[data["id"]] = obj
+        from sklearn.base import BaseEstimator
+
+        cls_ref = data.get("class")
+        if not isinstance(cls_ref, dict):
+            raise ValueError("an object entry needs a class.")
+        cls = resolve("object", cls_ref.get("module"), cls_ref.get("qualname"), self.trusted)
+        params = {k: self.decode(v) for k, v in _fields(data.get("params"), "params").items()}
+        try:
+            obj = cls(**params)
+        except TypeError as err:  # unknown or missing parameters
+            raise ValueError(f"{cls.__name__} does not take the saved parameters: {err}") from err
+        self._memo[data.get("id")] = obj
         if "state" in data:
-            obj.__dict__.update({k: self.decode(v) for k, v in data["state"].items()})
+            state = _fields(data["state"], "state")
+            bad = [k for k in state if not k.isidentifier() or _DUNDER.match(k)]
+            if bad or not isinstance(obj, BaseEstimator):
+                raise ValueError(f"{cls.__name__}: fitted state {bad or list(state)} refused.")
+            obj.__dict__.update({k: self.decode(v) for k, v in state.items()})
         if self.device is not None and _is_context_estimator(obj):
             obj.device = self.device
         if "module" in data:
-            prefix = data["module"]["prefix"]
+            if not _is_context_estimator(obj):
+                raise ValueError(f"{cls.__name__} has no network to load weights into.")
+            prefix = str(data["module"]["prefix"])
             state = {k[len(prefix) :]: v for k, v in self.weights.items() if k.startswith(prefix)}
             obj.module_ = _rebuild_module(obj, state)
-            obj.module_.train(data["module"]["training"])
+            obj.module_.train(bool(data["module"]["training"]))
         return obj
+
+
+def _shapes_fit(est, state: dict) -> None:
+    """Compare the saved weights with the network's shapes, built on torch's meta device.
+
+    Nothing is allocated, so parameters that would make a huge network are caught
+    here. A network that cannot be built on the meta device is checked by the
+    strict load alone.
+    """
+    import torch
+
+    try:
+        with torch.device("meta"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # loads into meta tensors are no-ops, and say so
+            probe = est._rebuild_module()
+    except Exception:  # noqa: BLE001 - some layers compute on real values at build time
+        return
+    expected = {k: tuple(v.shape) for k, v in probe.state_dict().items()}
+    got = {k: tuple(v.shape) for k, v in state.items()}
+    if expected != got:
+        diff = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
+        raise ValueError(
+            f"The saved weights do not fit the {type(est).__name__} network rebuilt from the "
+            f"saved parameters: {len(diff)} tensors differ in shape or presence, e.g. "
+            + ", ".join(f"{k}: network {expected.get(k)}, file {got.get(k)}" for k in diff[:3])
+        )
 
 
 def _rebuild_module(est, state: dict):
@@ -291,6 +395,7 @@ def _rebuild_module(est, state: dict):
     # Building initialises weights from torch's global RNG: leave the user's alone.
     with torch.random.fork_rng(devices=[]), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
+        _shapes_fit(est, state)
         module = est._rebuild_module()
     try:
         module.load_state_dict(state, strict=True)

@@ -7,6 +7,10 @@ state_dict()"). :func:`dump_module` strips the parametrizations from a copy
 (keeping the raw ``original`` tensors), records them, and
 :func:`load_module` puts them back and restores the exact originals, so a
 round trip gives bit-identical outputs.
+
+Pickles from older skeegvid versions are brought up to date when they are
+read (:func:`upgrade_state` for an estimator's state, :data:`_ADDED` for the
+attributes a module class gained), so that the code using them stays plain.
 """
 
 from __future__ import annotations
@@ -14,11 +18,42 @@ from __future__ import annotations
 import copy
 import io
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn.utils import parametrize
 
-__all__ = ["dump_module", "load_module"]
+__all__ = ["PICKLE_FORMAT", "dump_module", "load_module", "upgrade_state"]
+
+#: Version of the pickled module payload. 1 (no "format" key): modules may lack
+#: attributes added since (:data:`_ADDED`); 2: every attribute is there.
+PICKLE_FORMAT = 2
+#: Attributes skeegvid's modules gained after their first release, with the
+#: value that reproduces what a module pickled before then did.
+_ADDED = {
+    "skeegvid.nn.tlp.TLPModule": {"target_norm": None},  # raw EMA targets
+    "skeegvid.nn.tlp.TLPDecoder": {"keep": True},  # the keep loss was always on
+}
+
+
+def upgrade_state(state: dict) -> None:
+    """Bring an estimator's pickled state from an older skeegvid up to date, in place.
+
+    A fitted estimator pickled before input scaling existed fed its windows
+    as they were: it gets the identity scaling (centre 0, scale 1).
+    """
+    if "module_" in state and "input_center_" not in state and "n_chans_" in state:
+        n_chans = int(state["n_chans_"])
+        state["input_center_"], state["input_scale_"] = np.zeros(n_chans), np.ones(n_chans)
+
+
+def _upgrade_module(module: nn.Module) -> None:
+    for sub in module.modules():
+        for name, value in _ADDED.get(
+            f"{type(sub).__module__}.{type(sub).__qualname__}", {}
+        ).items():
+            if name not in vars(sub):
+                setattr(sub, name, value)
 
 
 def _parametrized(module: nn.Module):
@@ -52,7 +87,8 @@ def dump_module(module: nn.Module | None) -> bytes | None:
         sub.__class__ = type(cls.__name__, cls.__bases__, dict(cls.__dict__))
         parametrize.remove_parametrizations(sub, name, leave_parametrized=False)
     buffer = io.BytesIO()
-    torch.save({"module": clone, "parametrizations": records}, buffer)
+    payload = {"format": PICKLE_FORMAT, "module": clone, "parametrizations": records}
+    torch.save(payload, buffer)
     return buffer.getvalue()
 
 
@@ -72,4 +108,6 @@ def load_module(data: bytes | None) -> nn.Module | None:
         with torch.no_grad():
             for key, value in originals.items():
                 getattr(target, key).copy_(value)
+    if payload.get("format", 1) < PICKLE_FORMAT:
+        _upgrade_module(module)
     return module

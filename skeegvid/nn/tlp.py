@@ -122,9 +122,8 @@ class TLPModule(nn.Module):
             if bool(has_target.any()):
                 with torch.no_grad():
                     encoded = _encode(self.target_encoder, batch.windows, batch.target[has_target])
-                    # getattr: modules pickled before target_norm existed used raw targets
-                    norm = getattr(self, "target_norm", None)
-                    s_target[has_target] = normalize_targets(encoded, norm).to(s_hat.dtype)
+                    norm = normalize_targets(encoded, self.target_norm)
+                    s_target[has_target] = norm.to(s_hat.dtype)
             out["s_target"] = s_target.detach()
             out["has_target"] = has_target
         return out
@@ -180,7 +179,7 @@ class TLPDecoder(nn.Module):
     def forward(self, batch: ContextBatch) -> dict:
         """Logits per context, and the keep-loss terms in training."""
         # The future window feeds only the keep loss, only in training.
-        out = self.tlp(batch, with_target=self.training and getattr(self, "keep", True))
+        out = self.tlp(batch, with_target=self.training and self.keep)
         out["logits"] = self.classifier(TLPModule.features(out))
         return out
 
