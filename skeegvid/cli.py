@@ -148,7 +148,12 @@ def _add_simulate(subparsers) -> None:
     p.add_argument("--trials-per-day", type=int, default=96, help="cues per recording day")
     p.add_argument("--signal", type=float, default=1.0, help="planted signal strength")
     p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--save", default=None, help="write the trials to this .npz file")
+    p.add_argument(
+        "--save",
+        default=None,
+        help="write the trials to this .npz file (skeegvid.datasets.save_trials; read it with "
+        "skeegvid.datasets.load_trials or 'skeegvid online --replay')",
+    )
     p.set_defaults(func=_run_simulate)
 
 
@@ -175,9 +180,10 @@ def _run_simulate(args) -> int:
     }
     print(json.dumps(summary, indent=2))
     if args.save:
-        np.savez_compressed(
-            args.save, X=np.array(sim.X, dtype=object), y=sim.y, day=sim.day, sfreq=sim.sfreq
-        )
+        from .datasets import save_trials
+
+        # Trials of 3-6 s: one concatenated array plus lengths, which loads without pickle.
+        save_trials(args.save, sim.X, sim.y, sim.sfreq, day=sim.day)
         print(f"Saved to {args.save}")
     return 0
 

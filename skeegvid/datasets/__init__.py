@@ -19,13 +19,16 @@ __all__ = [
     "BCIIV2bLocal",
     "MUSE_CHANNELS",
     "SimulatedVIG48Dataset",
+    "TrialsFile",
     "VIG48_CHANNELS",
     "bciciv2b_file",
     "cell_event_names",
     "load_bciciv2b",
+    "load_trials",
     "make_moabb_paradigm",
     "muse_epochs",
     "read_muse_csv",
+    "save_trials",
     "simulate_vig48",
 ]
 
@@ -42,6 +45,9 @@ _LAZY = {
     "MUSE_CHANNELS": "muse",
     "muse_epochs": "muse",
     "read_muse_csv": "muse",
+    "TrialsFile": "trialfile",
+    "load_trials": "trialfile",
+    "save_trials": "trialfile",
 }
 
 

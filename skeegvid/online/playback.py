@@ -67,17 +67,21 @@ def trials_to_raw(X, y, sfreq: float, *, ch_names=None, gap: float = 1.0, lead_i
 def read_recording(path):
     """A recording to replay: any file :func:`mne.io.read_raw` reads, or a ``.npz``.
 
-    A ``.npz`` holds trials ``X`` (3-D, or an object array of 2-D trials), labels
-    ``y`` and ``sfreq``, as written by ``skeegvid simulate --save``; they are
-    laid end to end by :func:`trials_to_raw`.
+    A ``.npz`` holds trials (a 3-D ``X``, or ``X_concat`` plus ``lengths`` as
+    :func:`skeegvid.datasets.save_trials` and ``skeegvid simulate --save``
+    write), labels ``y`` and ``sfreq``; it is read without pickle
+    (:func:`skeegvid.datasets.load_trials`: a file that needs pickle is refused
+    with a ``ValueError`` saying how to convert it) and its trials are laid end
+    to end by :func:`trials_to_raw`.
     """
     import mne
 
     path = str(path)
     if path.endswith(".npz"):
-        with np.load(path, allow_pickle=True) as f:
-            X = [np.asarray(t, dtype=np.float64) for t in f["X"]]
-            return trials_to_raw(X, f["y"], float(f["sfreq"]))
+        from ..datasets.trialfile import load_trials
+
+        trials = load_trials(path)
+        return trials_to_raw(trials.X, trials.y, trials.sfreq)
     return mne.io.read_raw(path, preload=True, verbose=False)
 
 
