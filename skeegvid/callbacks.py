@@ -50,6 +50,22 @@ def _plain(value):
     raise TypeError(type(value).__name__)
 
 
+def _is_state_field(cb, key) -> bool:
+    """Whether ``key`` is a training-state field of ``cb`` that a checkpoint may restore.
+
+    Only what :meth:`TrainingCheckpoint._callback_states` writes, for a field
+    the callback already has (set by its ``initialize`` or ``on_train_begin``,
+    which run before the checkpoint's): a fitted attribute (``name_``, not
+    private), never a constructor parameter (a path, a patience, a monitor:
+    settings), a property or a method.
+    """
+    if not (isinstance(key, str) and key.isidentifier() and key.endswith("_")):
+        return False
+    if key.startswith("_") or key in cb.get_params(deep=False) or hasattr(type(cb), key):
+        return False
+    return key in vars(cb)
+
+
 def _json_default(value):
     if isinstance(value, np.generic):
         return value.item()
@@ -248,9 +264,14 @@ class TrainingCheckpoint(Callback):
         net.module_.load_state_dict(state["module"])
         net.optimizer_.load_state_dict(state["optimizer"])
         net.history_ = History(json.loads(state["history"]))
+        saved = state["callbacks"] if isinstance(state["callbacks"], dict) else {}
         for name, cb in net.callbacks_:
-            for key, value in state["callbacks"].get(name, {}).items():
-                setattr(cb, key, value)
+            if cb is self:
+                continue  # its own state is never saved: the file does not set its paths
+            fields = saved.get(name)
+            for key, value in (fields if isinstance(fields, dict) else {}).items():
+                if _is_state_field(cb, key):
+                    setattr(cb, key, value)
         rng = state["rng"]
         torch.set_rng_state(rng["torch"])
         if rng["cuda"] and torch.cuda.is_available():
