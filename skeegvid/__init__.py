@@ -5,7 +5,8 @@ The estimators follow scikit-learn's API and wrap braindecode models:
 - :class:`TLPPretrainer` — Stage 1, a transformer giving trial embeddings;
 - :class:`EEGVIDClassifier` — Stage 2, window- and trial-level decoding;
 - :class:`CandidateSelector` — candidate-constrained target selection;
-- :func:`make_pipeline` — a Pipeline that also routes the per-window methods.
+- :func:`make_pipeline` — a Pipeline that also routes the per-window methods;
+- :func:`save` / :func:`load` — the pickle-free format (:mod:`skeegvid.persistence`).
 
 Heavy dependencies (torch, braindecode, MOABB) load on first use.
 
@@ -30,8 +31,10 @@ __all__ = [
     "WindowPipeline",
     "__version__",
     "calibrate",
+    "load",
     "make_pipeline",
     "make_preprocessing",
+    "save",
 ]
 
 _LAZY = {
@@ -43,6 +46,9 @@ _LAZY = {
     "make_preprocessing": ("skeegvid.preprocessing", "make_preprocessing"),
     "make_pipeline": ("skeegvid.pipeline", "make_pipeline"),
     "WindowPipeline": ("skeegvid.pipeline", "WindowPipeline"),
+    # as braindecode and skops users expect: skeegvid.save(est, path), skeegvid.load(path)
+    "save": ("skeegvid.persistence", "save"),
+    "load": ("skeegvid.persistence", "load"),
 }
 
 

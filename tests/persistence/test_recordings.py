@@ -105,32 +105,48 @@ def test_trials_files_that_do_not_fit_together(tmp_path):
         save_trials(tmp_path / "d.npz", [np.zeros((2, 3))], np.array([object()]), 64.0)
 
 
-def _recipe() -> list[list[str]]:
-    """The replay recipe of docs/online.md: its 'skeegvid simulate' and '--replay' lines."""
-    block = re.search(
-        r"```bash\n(.*?)```", DOCS.read_text().split("## From the command line")[1], re.S
-    ).group(1)
-    lines = [ln for ln in block.splitlines() if ln.startswith("skeegvid ")]
+def _recipe() -> tuple[list[str], str, list[str]]:
+    """The replay recipe of docs/online.md: 'skeegvid simulate', the model snippet, '--replay'."""
+    text = DOCS.read_text().split("## From the command line")[1].split("\n## ")[0]
+    bash, python = re.findall(r"```(?:bash|python)\n(.*?)```", text, re.S)[:2]
+    lines = [ln for ln in bash.splitlines() if ln.startswith("skeegvid ")]
     recipe = [shlex.split(ln)[1:] for ln in lines if "simulate" in ln or "--replay" in ln]
     assert [r[0] for r in recipe] == ["simulate", "online"], recipe
-    return recipe
+    assert "skeegvid.save(" in python
+    return recipe[0], python, recipe[1]
+
+
+def _tiny(snippet: str) -> str:
+    """The docs' model snippet at a tiny size (4 trials, 1 epoch)."""
+    sizes = {
+        "n_days=2": "n_days=1",
+        "n_trials_per_day=48": "n_trials_per_day=4",
+        "max_epochs=20": "max_epochs=1, verbose=0, latent_dim=16",
+    }
+    for old, new in sizes.items():
+        assert old in snippet, old
+        snippet = snippet.replace(old, new)
+    return snippet
 
 
 def test_the_docs_replay_recipe_runs(tmp_path, monkeypatch, capsys):
+    from skeegvid._runtime import TorchThreads
+
     try:
         from mne_lsl.lsl import library_version
 
         library_version()
     except Exception as err:  # pragma: no cover - depends on the machine
         pytest.skip(f"liblsl cannot run on this machine: {err}")
-    simulate, online = _recipe()
+    simulate, snippet, online = _recipe()
     # at a tiny size: 1 trial instead of 12 (the replay runs in real time)
     simulate[simulate.index("--trials-per-day") + 1] = "1"
     monkeypatch.chdir(tmp_path)
     assert main(simulate) == 0
-    model = online[online.index("--model") + 1]
-    recording = load_trials(online[online.index("--replay") + 1])
-    _fit_and_save(recording, tmp_path / model)
+    with warnings.catch_warnings(), TorchThreads(1):
+        warnings.simplefilter("ignore")
+        exec(_tiny(snippet), {})  # noqa: S102 - the docs' own snippet
+    assert (tmp_path / online[online.index("--model") + 1]).is_dir()
     capsys.readouterr()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -138,25 +154,3 @@ def test_the_docs_replay_recipe_runs(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "latency (window" in out.out, out.out
-
-
-def _fit_and_save(recording, path):
-    from skeegvid import EEGVIDClassifier
-    from skeegvid._runtime import TorchThreads
-    from skeegvid.persistence import save
-
-    clf = EEGVIDClassifier(
-        "EEGNetv4",
-        pretrain=False,
-        sfreq=recording.sfreq,
-        max_epochs=1,
-        verbose=0,
-        random_state=0,
-        latent_dim=16,
-    )
-    # two 1-s windows of the trial, four times: one trial is too few to split off a validation set
-    X = [t[:, : int(2 * recording.sfreq)] for t in recording.X] * 4
-    with warnings.catch_warnings(), TorchThreads(1):
-        warnings.simplefilter("ignore")
-        clf.fit(X, np.arange(len(X)) % 2)
-    save(clf, path)
