@@ -26,16 +26,24 @@ _RESERVED = {"X", "X_concat", "lengths", "y", "sfreq", "format"}
 
 
 class TrialsFile(NamedTuple):
-    """What :func:`load_trials` read."""
+    """What :func:`load_trials` read.
+
+    Parameters
+    ----------
+    X : list of ndarray
+        The trials, each ``(n_chans, n_times_i)`` float64.
+    y : ndarray of shape (n_trials,)
+        One label per trial.
+    sfreq : float
+        Sampling rate in Hz.
+    extra : dict
+        Any other arrays of the file (e.g. ``day``).
+    """
 
     X: list
-    """The trials, each ``(n_chans, n_times_i)`` float64."""
     y: np.ndarray
-    """One label per trial."""
     sfreq: float
-    """Sampling rate in Hz."""
     extra: dict
-    """Any other arrays of the file (e.g. ``day``)."""
 
 
 def save_trials(path: str | os.PathLike, X, y, sfreq: float, **extra) -> Path:
