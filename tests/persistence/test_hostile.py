@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+import types
 import warnings
 
 import numpy as np
@@ -40,12 +41,14 @@ def imports(monkeypatch):
     from skeegvid import _allowlist
 
     seen = []
+    real = importlib.import_module
 
     def spy(name, *args, **kwargs):
         seen.append(name)
-        return importlib.import_module(name, *args, **kwargs)
+        return real(name, *args, **kwargs)
 
-    monkeypatch.setattr(_allowlist.importlib, "import_module", spy)
+    # only the loader's own imports (not those of the libraries it then uses)
+    monkeypatch.setattr(_allowlist, "importlib", types.SimpleNamespace(import_module=spy))
     return seen
 
 
@@ -261,3 +264,29 @@ def test_online_model_path_refuses_size_attacks(valid, tmp_path, capsys):
 
 def test_manifest_is_json(valid):
     json.loads((valid[2] / MANIFEST).read_text())  # the corpus edits it as JSON
+
+
+@pytest.mark.parametrize(
+    ("module", "qualname"),
+    [
+        ("braindecode.models.util", "models_dict"),
+        ("braindecode.models.eegnet", "os"),
+        ("braindecode.models.base", "EEGModuleMixin"),
+    ],
+)
+def test_braindecode_names_outside_the_backbone_registry_are_refused(
+    module, qualname, valid, tmp_path, imports
+):
+    edit = hostile._param([hostile.ref("class", module, qualname)])
+    path = hostile.rewrite(valid[2], tmp_path / "bd", edit)
+    with pytest.raises(ValueError, match="not a braindecode model of skeegvid's backbone"):
+        load(path)
+    assert module not in imports  # looked up in the registry, never imported by name
+
+
+def test_a_valid_save_imports_only_listed_modules(valid, imports):
+    # the spy sees the loader's imports (so the empty lists above mean something)
+    loaded = load(valid[2])
+    allowed = {name.rpartition(".")[0] for name in persistence.TRUSTED_TYPES}
+    assert imports and set(imports) <= allowed, imports
+    np.testing.assert_array_equal(loaded.predict_proba(valid[1]), valid[0].predict_proba(valid[1]))
