@@ -33,7 +33,7 @@ file written by another major or minor version (pass ``check_version=False``
 to try anyway, with a warning): architectures may change between minor
 versions before 1.0, and a strict weight load would then fail. The layout has
 its own :data:`FORMAT_VERSION`: an older layout is upgraded on load
-(:data:`_UPGRADES`), a newer one refused.
+(``_UPGRADES``), a newer one refused.
 """
 
 from __future__ import annotations
