@@ -9,8 +9,9 @@ per trial: the predicted class and each class's probability.
 
 A ``.npz`` of trials holds either a 3-D ``X`` of shape
 ``(n_trials, n_chans, n_times)``, or variable-length trials laid end to end:
-``X`` of shape ``(n_chans, total_samples)`` with ``lengths`` of shape
-``(n_trials,)`` (samples per trial). It also holds ``sfreq`` and, for ``fit``,
+``X_concat`` of shape ``(n_chans, total_samples)`` with ``lengths`` of shape
+``(n_trials,)`` (samples per trial), as :func:`skeegvid.datasets.save_trials`
+and ``skeegvid simulate --save`` write them. It also holds ``sfreq`` and, for ``fit``,
 labels ``y``; ``ch_names`` is optional. Files are read with
 ``allow_pickle=False``: a ``.npz`` cannot run code.
 """
@@ -61,12 +62,13 @@ def _input_error(message: str) -> SystemExit:
 
 
 def read_trials(path: str | Path) -> Trials:
-    """Read a ``.npz`` of trials (3-D ``X``, or ``X`` laid end to end with ``lengths``).
+    """Read a ``.npz`` of trials with :func:`skeegvid.datasets.load_trials` (no pickle).
 
     Parameters
     ----------
     path : path-like
-        The ``.npz`` file.
+        The ``.npz`` file: a 3-D ``X``, or ``X_concat`` with ``lengths``;
+        ``sfreq``; ``y`` (optional here: ``fit`` asks for it); optionally ``ch_names``.
 
     Returns
     -------
@@ -75,40 +77,14 @@ def read_trials(path: str | Path) -> Trials:
     Raises
     ------
     ValueError
-        If a key is missing or the shapes do not fit together.
+        If a key is missing, the file would need pickle, or the shapes do not fit.
     """
-    with np.load(path, allow_pickle=False) as f:
-        keys = set(f.files)
-        if "X" not in keys or "sfreq" not in keys:
-            raise ValueError(f"{path} must hold 'X' and 'sfreq'; it holds {sorted(keys)}.")
-        try:
-            X = np.asarray(f["X"])
-            y = np.asarray(f["y"]) if "y" in keys else None
-        except ValueError as error:  # numpy refuses object arrays without pickle
-            raise ValueError(
-                f"{path}: 'X' or 'y' is an object array (it would need pickle, which "
-                "skeegvid never loads): store variable-length trials end to end in 'X' "
-                f"with their 'lengths' ({error})"
-            ) from None
-        sfreq = float(f["sfreq"])
-        ch_names = [str(c) for c in f["ch_names"]] if "ch_names" in keys else None
-        lengths = np.asarray(f["lengths"]) if "lengths" in keys else None
-    if lengths is not None:
-        if X.ndim != 2 or lengths.ndim != 1 or int(lengths.sum()) != X.shape[1]:
-            raise ValueError(
-                f"{path}: with 'lengths', 'X' must be (n_chans, total_samples) and the "
-                f"lengths must add up to its samples; got X {X.shape}, lengths summing to "
-                f"{int(lengths.sum())}."
-            )
-        X = np.split(X, np.cumsum(lengths)[:-1], axis=1)
-    elif X.ndim != 3:
-        raise ValueError(
-            f"{path}: 'X' must be (n_trials, n_chans, n_times), or (n_chans, total_samples) "
-            f"with 'lengths'; got shape {X.shape}."
-        )
-    if y is not None and len(y) != len(X):
-        raise ValueError(f"{path}: {len(X)} trials but {len(y)} labels in 'y'.")
-    return Trials(X, y, sfreq, ch_names)
+    from .datasets.trialfile import load_trials
+
+    read = load_trials(path, require_labels=False)
+    names = read.extra.get("ch_names")
+    ch_names = [str(c) for c in names] if names is not None else None
+    return Trials(read.X, read.y, read.sfreq, ch_names)
 
 
 def _load(args) -> Trials:
@@ -245,7 +221,8 @@ def add_model_parsers(subparsers) -> None:
             "Fit one network, with Stage 1 (the default) or without (--no-pretrain), on "
             "labelled trials, and save it with skeegvid.persistence.save for 'skeegvid "
             "predict' and 'skeegvid online'. A .npz holds X (n_trials, n_chans, n_times), or "
-            "X (n_chans, total_samples) with lengths (n_trials,); sfreq; y; optionally "
+            "X_concat (n_chans, total_samples) with lengths (n_trials,), as 'skeegvid "
+            "simulate --save' and skeegvid.datasets.save_trials write it; sfreq; y; optionally "
             "ch_names. It is read with allow_pickle=False."
         ),
     )

@@ -136,7 +136,7 @@ def _trials_npz(path, *, ragged: bool, labels: bool = True):
         arrays["y"] = np.array(["left", "right"])[y]
     if ragged:  # variable-length trials end to end, with their lengths
         trials = [x[:, : 128 * (4 + i % 2)] for i, x in enumerate(X)]
-        arrays["X"] = np.concatenate(trials, axis=1)
+        arrays["X_concat"] = np.concatenate(trials, axis=1)
         arrays["lengths"] = np.array([t.shape[1] for t in trials])
     else:
         arrays["X"] = X
@@ -190,15 +190,15 @@ def test_fit_input_errors_are_one_line(tmp_path, capsys):
 
     unlabelled = _trials_npz(tmp_path / "new.npz", ragged=False, labels=False)
     bad = tmp_path / "bad.npz"
-    np.savez(bad, X=np.zeros((3, 100)), lengths=np.array([40, 40]), sfreq=100.0, y=[0, 1])
+    np.savez(bad, X_concat=np.zeros((3, 100)), lengths=np.array([40, 40]), sfreq=100.0, y=[0, 1])
     pickled = tmp_path / "pickled.npz"
     ragged = np.empty(2, dtype=object)
     ragged[:] = [np.zeros((3, 10)), np.zeros((3, 12))]
     np.savez(pickled, X=ragged, sfreq=1.0)
     for data, message in [
         (unlabelled, "has no labels 'y'"),
-        (bad, "lengths must add up"),
-        (pickled, "is an object array (it would need pickle"),
+        (bad, "lengths do not add up"),
+        (pickled, "stores an object array, which only pickle can read"),
         (tmp_path / "missing.npz", "no such file"),
     ]:
         argv = ["fit", "--data", str(data), "--out", str(tmp_path / "m"), "-q"]
@@ -206,7 +206,9 @@ def test_fit_input_errors_are_one_line(tmp_path, capsys):
             main(argv)
         assert exit_info.value.code == 2
         err = capsys.readouterr().err
-        assert message in err and len(err.strip().splitlines()) == 1, err
+        assert message in err and "Traceback" not in err, err
+        # one line, but for the pickle refusal, which adds the command that converts a copy
+        assert len(err.strip().splitlines()) == (1 if data != pickled else 3), err
 
 
 @pytest.mark.realdata

@@ -108,21 +108,26 @@ def _pickled(path: Path) -> ValueError:
     )
 
 
-def load_trials(path: str | os.PathLike) -> TrialsFile:
+def load_trials(path: str | os.PathLike, *, require_labels: bool = True) -> TrialsFile:
     """Read trials from a ``.npz`` with ``allow_pickle=False``.
 
     Reads the format of :func:`save_trials` (``X_concat`` + ``lengths``) and a
-    plain numeric 3-D ``X``; both need ``y`` and ``sfreq``.
+    plain numeric 3-D ``X``; both need ``sfreq``, and ``y`` unless
+    ``require_labels=False``.
 
     Parameters
     ----------
     path : path-like
         The ``.npz`` file.
+    require_labels : bool, default=True
+        Whether a file without ``y`` is an error; if ``False`` such a file
+        reads with ``y=None`` (trials to predict).
 
     Returns
     -------
     TrialsFile
-        ``X`` (list of float64 trials), ``y``, ``sfreq`` and the other arrays.
+        ``X`` (list of float64 trials), ``y`` (``None`` if absent and not
+        required), ``sfreq`` and the other arrays.
 
     Raises
     ------
@@ -147,7 +152,7 @@ def load_trials(path: str | os.PathLike) -> TrialsFile:
         raise
     except (OSError, EOFError, zipfile.BadZipFile) as err:
         raise ValueError(f"{path} is not a .npz of trials ({err}).") from err
-    missing = {"y", "sfreq"} - arrays.keys()
+    missing = ({"y", "sfreq"} if require_labels else {"sfreq"}) - arrays.keys()
     if missing or not ({"X"} <= arrays.keys() or {"X_concat", "lengths"} <= arrays.keys()):
         raise ValueError(
             f"{path} holds {sorted(arrays)}; a trials file needs X (3-D) or X_concat and "
@@ -163,8 +168,10 @@ def load_trials(path: str | os.PathLike) -> TrialsFile:
         if arrays["X"].ndim != 3:
             raise ValueError(f"{path}: X must be 3-D (n_trials, n_chans, n_times).")
         trials = list(arrays["X"].astype(np.float64, copy=False))
-    y = arrays["y"]
-    if y.ndim != 1 or len(y) != len(trials) or arrays["sfreq"].size != 1:
+    y = arrays.get("y")
+    if arrays["sfreq"].size != 1:
+        raise ValueError(f"{path}: sfreq must be one number, got shape {arrays['sfreq'].shape}.")
+    if y is not None and (y.ndim != 1 or len(y) != len(trials)):
         raise ValueError(f"{path}: {len(trials)} trials, but y has shape {y.shape}.")
     extra = {k: v for k, v in arrays.items() if k not in _RESERVED}
     return TrialsFile(list(trials), y, float(arrays["sfreq"]), extra)
