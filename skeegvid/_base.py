@@ -10,6 +10,7 @@ import torch
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
+from ._prepared import PreparedTrials
 from ._serialization import dump_module, load_module
 from .nn.data import EventCollator, EventDataset
 from .scaling import InputScaling, fit_input_scaling
@@ -101,6 +102,11 @@ class ContextEstimatorMixin:
         self.sfreq_ = sfreq
         self.ch_names_ = info.ch_names  # only Epochs carry them
 
+    def _copy_input_info(self, other: ContextEstimatorMixin) -> None:
+        """Take ``other``'s fitted input shape (channels, window, sampling rate, names)."""
+        for name in ("n_chans_", "window_size_", "sfreq_", "ch_names_"):
+            setattr(self, name, getattr(other, name))
+
     def _validate_predict_input(self, X):
         check_is_fitted(self, "module_")
         X, _ = check_trials(
@@ -113,7 +119,7 @@ class ContextEstimatorMixin:
         return X
 
     # -- splits and datasets ---------------------------------------------------
-    def _split_events(self, n_events: int, stratify=None):
+    def _split_events(self, n_events: int, stratify, random_state):
         """Training and validation events, stratified by the encoded labels.
 
         With partial labels (``-1`` = unlabelled) only the labelled events are
@@ -122,13 +128,38 @@ class ContextEstimatorMixin:
         never depends on them.
         """
         if stratify is None or np.all(stratify < 0):
-            return event_train_val_split(n_events, self.val_ratio, self.random_state)
+            return event_train_val_split(n_events, self.val_ratio, random_state)
         labeled = np.flatnonzero(stratify >= 0)
         train, val = event_train_val_split(
-            len(labeled), self.val_ratio, self.random_state, stratify=stratify[labeled]
+            len(labeled), self.val_ratio, random_state, stratify=stratify[labeled]
         )
         unlabeled = np.flatnonzero(stratify < 0)
         return np.sort(np.concatenate([labeled[train], unlabeled])), labeled[val]
+
+    def _prepare(self, X, info, classes, y_enc, random_state) -> PreparedTrials:
+        """Cut validated trials, split them, fit the input scaling: once per fit.
+
+        ``random_state`` seeds the split and is kept as the seed of the
+        networks (see :class:`~skeegvid._prepared.PreparedTrials`).
+        """
+        raw, counts = to_windows(X, self.window_size_)
+        train_events, val_events = self._split_events(len(counts), y_enc, random_state)
+        rows = event_rows(counts, self._scaling_events(train_events, y_enc))
+        scaling = fit_input_scaling(raw[rows], self.scaling)
+        if scaling is None:
+            n_chans = raw.shape[1]
+            scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
+        return PreparedTrials(
+            bank=scaling.apply(raw),
+            counts=counts,
+            y_enc=y_enc,
+            classes=classes,
+            train_events=train_events,
+            val_events=val_events,
+            scaling=scaling,
+            info=info,
+            seed=random_state,
+        )
 
     @staticmethod
     def _scaling_events(train_events: np.ndarray, y_enc: np.ndarray) -> np.ndarray:
@@ -240,19 +271,9 @@ class ContextEstimatorMixin:
             module.train(was_training)
         return {key: torch.cat(vals).numpy() for key, vals in outputs.items()}
 
-    def _fit_input_scaling(self, bank: np.ndarray, counts: np.ndarray, events) -> np.ndarray:
-        """Measure the input scaling on the windows of ``events``; return ``bank`` scaled.
-
-        Only training events are passed, never the validation events split off
-        for early stopping.
-        """
-        rows = event_rows(counts, events)
-        scaling = fit_input_scaling(bank[rows], self.scaling)
-        if scaling is None:
-            n_chans = bank.shape[1]
-            scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
+    def _adopt_scaling(self, scaling: InputScaling) -> None:
+        """Keep the input scaling that :meth:`_prepare` fitted (applied at predict time)."""
         self.input_center_, self.input_scale_ = scaling.center, scaling.scale
-        return self._scale(bank)
 
     def _scale(self, bank: np.ndarray) -> np.ndarray:
         center = getattr(self, "input_center_", None)

@@ -10,32 +10,13 @@ from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded, warn_user
+from ._prepared import resolve_seed
+from ._stage1 import check_fitted_pretrainer, default_pretrainer, is_fitted, make_pretrainer
 from .decisions import DECISIONS, WindowDecisionMixin
 from .labels import encode_partial_labels
-from .pretrain import TLPPretrainer
 from .scaling import check_scaling
-from .validation import to_windows
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
-
-
-def _unwrap_frozen(pretrain):
-    """Return ``(estimator, frozen)`` for a possibly frozen pretrainer."""
-    try:
-        from sklearn.frozen import FrozenEstimator
-    except ImportError:  # pragma: no cover - scikit-learn < 1.6
-        return pretrain, False
-    if isinstance(pretrain, FrozenEstimator):
-        return pretrain.estimator, True
-    return pretrain, False
-
-
-def _is_fitted(estimator) -> bool:
-    try:
-        check_is_fitted(estimator, "module_")
-    except Exception:
-        return False
-    return True
 
 
 class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMixin, BaseEstimator):
@@ -59,14 +40,21 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
     module : str, class or nn.Module, default="eegvid"
         The backbone (see :class:`TLPPretrainer`).
     pretrain : bool or TLPPretrainer, default=True
-        ``True`` runs Stage 1 with a default :class:`TLPPretrainer` sharing
-        this estimator's data settings, seed and validation split; ``False`` is
-        the single-stage baseline (same architecture, no Stage 1); an
-        unfitted ``TLPPretrainer`` is cloned and fitted in ``fit`` (its
-        parameters are reachable as ``pretrain__lambda_cls`` for grid
-        search); a fitted one is used as is (Stage 2 only, e.g. to calibrate
-        a new user, method §8). ``sklearn.frozen.FrozenEstimator(fitted)``
-        keeps a fitted pretrainer fitted through ``clone``.
+        ``True`` runs Stage 1 with a default :class:`TLPPretrainer` that takes
+        this estimator's ``module``, ``latent_dim``, ``batch_size``,
+        ``max_epochs``, ``patience``, ``device``, ``verbose`` and
+        ``module_kwargs``; ``False`` is the single-stage baseline (same
+        architecture, no Stage 1); an unfitted ``TLPPretrainer`` is cloned and
+        fitted in ``fit`` (its parameters are reachable as
+        ``pretrain__lambda_cls`` for grid search); a fitted one is used as is
+        (Stage 2 only, e.g. to calibrate a new user, method §8).
+        ``sklearn.frozen.FrozenEstimator(fitted)`` keeps a fitted pretrainer
+        fitted through ``clone``. Both stages of one fit share one window
+        bank, labels, validation split, input scaling and seed, so Stage 1
+        always runs with this estimator's ``window_size``, ``sfreq``,
+        ``n_history``, ``scaling``, ``val_ratio`` and ``random_state``: an
+        unfitted pretrainer that leaves them at their defaults takes this
+        estimator's, one that sets another value raises a ValueError.
     grid_shape : (int, int), optional
         ``(N, M)`` grid whose cells are the classes (row ``i // M``, column
         ``i % M``); turns the coordinate loss on. Classes must then be the
@@ -98,6 +86,9 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         Dropout of the EEG-VID decoder ``C_omega``.
     device : str, default="cpu"
     random_state : int, RandomState or None
+        Seeds the split and both stages' initialisation and shuffling. One
+        integer is drawn from it at the start of ``fit`` (an integer is used
+        as is), so with ``None`` the two stages still share one split.
     verbose : int, default=1
     callbacks : list, optional
         Extra skorch callbacks for Stage 2.
@@ -181,37 +172,6 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         self.module_kwargs = module_kwargs
 
     # -- Stage 1 ---------------------------------------------------------------
-    def _make_pretrainer(self) -> TLPPretrainer | None:
-        """The Stage 1 estimator this fit uses (fitted or not), or None."""
-        pretrain, frozen = _unwrap_frozen(self.pretrain)
-        if pretrain is False or pretrain is None:
-            return None
-        if pretrain is True:
-            return TLPPretrainer(
-                self.module,
-                n_history=self.n_history,
-                window_size=self.window_size,
-                sfreq=self.sfreq,
-                scaling=self.scaling,
-                latent_dim=self.latent_dim,
-                batch_size=self.batch_size,
-                max_epochs=self.max_epochs,
-                patience=self.patience,
-                val_ratio=self.val_ratio,
-                device=self.device,
-                random_state=self.random_state,
-                verbose=self.verbose,
-                module_kwargs=self.module_kwargs,
-            )
-        if not isinstance(pretrain, TLPPretrainer):
-            raise TypeError(
-                "pretrain must be True, False, a TLPPretrainer or a FrozenEstimator of one; "
-                f"got {type(pretrain).__name__}."
-            )
-        if frozen or _is_fitted(pretrain):
-            return pretrain
-        return clone(pretrain)
-
     def _uses_tlp_decoder(self, module_spec) -> bool:
         from .nn.backbone import resolve_backbone_class
 
@@ -245,44 +205,43 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         X, info = self._validate_fit_input(X)
         self.classes_, y_enc = encode_partial_labels(y, len(X), min_classes=2)
         self._check_grid()
-        raw_bank, counts = to_windows(X, self.window_size_)
-        # The same split as Stage 1's (same seed, same labelled events): unlabelled
-        # events are training events of Stage 1 only.
-        train_events, val_events = self._split_events(len(counts), stratify=y_enc)
-        bank = self._fit_input_scaling(raw_bank, counts, self._scaling_events(train_events, y_enc))
+        # Randomness is resolved once: the split, Stage 1 and Stage 2 all derive from
+        # this seed, so random_state=None still gives both stages one split.
+        seed = resolve_seed(self.random_state)
+        data = self._prepare(X, info, self.classes_, y_enc, seed)
+        self._adopt_scaling(data.scaling)
         n_unlabeled = int(np.sum(y_enc < 0))
-        pretrainer = self._make_pretrainer()
-        if n_unlabeled and (pretrainer is None or _is_fitted(pretrainer)):
+        pretrainer = make_pretrainer(self)
+        if n_unlabeled and (pretrainer is None or is_fitted(pretrainer)):
             warn_user(
                 f"{n_unlabeled} unlabelled trial(s) are unused: only Stage 1 learns from "
                 "unlabelled trials, and this fit runs no Stage 1."
             )
         self.stages_ = []
-        if pretrainer is not None and not _is_fitted(pretrainer):
-            if counts.max() < 2:
+        if pretrainer is not None and not is_fitted(pretrainer):
+            if data.counts.max() < 2:
                 warn_user(
                     "Every trial is a single window, so Stage 1 has no (history, next window) "
                     "pair to learn from; training Stage 2 only."
                 )
                 pretrainer = None
             else:
-                # Stage 1 reuses this fit's validated windows: no second validation or cut.
-                pretrainer._fit_from_bank(raw_bank, counts, y, info)
+                # The handoff: Stage 1 trains on this fit's windows, labels, split and scaling.
+                pretrainer._fit_prepared(data)
                 self.stages_.append("stage1")
-        del raw_bank
         if pretrainer is not None:
-            self._check_pretrainer(pretrainer)
+            check_fitted_pretrainer(self, pretrainer)
         self.pretrainer_ = pretrainer
 
         module_spec = pretrainer.module if pretrainer is not None else self.module
         self.tlp_decoder_ = self._uses_tlp_decoder(module_spec)
-        with seeded(self.random_state):
+        with seeded(seed):
             module = self._build_stage2(module_spec, pretrainer)
             if init_module is not None:
                 # Calibration warm start: begin from a fitted decoder's weights.
                 module.load_state_dict(init_module.state_dict())
-            labeled_train = train_events[y_enc[train_events] >= 0]  # Stage 2 needs labels
-            self._fit_stage2(module, bank, counts, y_enc, labeled_train, val_events)
+            train = data.train_events[y_enc[data.train_events] >= 0]  # Stage 2 needs labels
+            self._fit_stage2(module, data.bank, data.counts, y_enc, train, data.val_events)
         self.stages_.append("stage2")
         return self
 
@@ -304,14 +263,6 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
                 f"({classes[:5].tolist()}...). Use grid_shape=None for non-grid labels."
             )
 
-    def _check_pretrainer(self, pretrainer: TLPPretrainer):
-        if pretrainer.n_chans_ != self.n_chans_ or pretrainer.window_size_ != self.window_size_:
-            raise ValueError(
-                f"The pretrainer was fitted on {pretrainer.n_chans_} channels x "
-                f"{pretrainer.window_size_}-sample windows; this data has {self.n_chans_} x "
-                f"{self.window_size_}."
-            )
-
     def _build_stage2(self, module_spec, pretrainer):
         from .nn.backbone import build_backbone
         from .nn.tlp import TLPDecoder, WindowClassifier, load_matching_state
@@ -322,14 +273,9 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
                 tlp = copy.deepcopy(pretrainer.module_)
                 latent_dim = pretrainer.latent_dim
             else:
-                template = TLPPretrainer(
-                    self.module,
-                    n_history=self.n_history,
-                    latent_dim=self.latent_dim,
-                    module_kwargs=self.module_kwargs,
-                )
-                template.n_chans_, template.window_size_ = self.n_chans_, self.window_size_
-                template.sfreq_, template.ch_names_ = self.sfreq_, self.ch_names_
+                # The same stack as pretrain=True would build, left untrained.
+                template = default_pretrainer(self)
+                template._copy_input_info(self)
                 tlp = template.build_module(n_classes)
                 latent_dim = self.latent_dim
             # Without Stage 1 the decoder is trained with supervision only: no

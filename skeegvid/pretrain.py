@@ -9,10 +9,10 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
 from ._params import check_pretrainer_params
+from ._prepared import PreparedTrials
 from .labels import UNLABELED, encode_partial_labels
 from .nn.heads import HEADS, head_kwargs
 from .nn.objectives import STAGE1_TERMS, UNLABELED_TERMS
-from .validation import to_windows
 
 __all__ = ["STAGE1_TERMS", "TLPPretrainer"]
 
@@ -311,35 +311,35 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         """
         self._check_params()
         X, info = self._validate_fit_input(X)
-        bank, counts = to_windows(X, self.window_size_)
-        return self._fit_windows(bank, counts, y)
+        if y is None:
+            classes, y_enc = np.array([]), np.full(len(X), UNLABELED)
+        else:
+            classes, y_enc = encode_partial_labels(y, len(X))
+        # On its own, Stage 1 draws its own split (an EEGVIDClassifier hands it its own).
+        return self._train(self._prepare(X, info, classes, y_enc, self.random_state))
 
-    def _fit_from_bank(self, bank: np.ndarray, counts: np.ndarray, y, info) -> TLPPretrainer:
-        """Fit on windows another estimator already validated and cut (no second pass).
+    def _fit_prepared(self, data: PreparedTrials) -> TLPPretrainer:
+        """Fit on the trials an :class:`~skeegvid.EEGVIDClassifier` prepared (the handoff).
 
-        ``bank`` holds the unscaled windows of trials described by ``info``
-        (:class:`~skeegvid.validation.TrialInfo`), cut at ``bank.shape[2]``
-        samples; this pretrainer fits its own input scaling and split on them.
+        The windows, labels, split, input scaling and seed are the
+        classifier's (:class:`~skeegvid._prepared.PreparedTrials`); nothing is
+        re-derived, so both stages validate on the same trials.
         """
         self._check_params()
-        self._adopt_input_info(info, warn=False)  # the caller warned already
-        if self.window_size_ != bank.shape[2]:
+        self._adopt_input_info(data.info, warn=False)  # the classifier warned already
+        if self.window_size_ != data.bank.shape[2]:
             raise ValueError(
                 f"The pretrainer cuts {self.window_size_}-sample windows, but the classifier "
-                f"cut {bank.shape[2]}-sample windows; give both the same window_size / sfreq."
+                f"cut {data.bank.shape[2]}-sample windows; give both the same window_size / sfreq."
             )
-        return self._fit_windows(bank, counts, y)
+        return self._train(data)
 
-    def _fit_windows(self, bank: np.ndarray, counts: np.ndarray, y) -> TLPPretrainer:
+    def _train(self, data: PreparedTrials) -> TLPPretrainer:
         from functools import partial
 
         from .nn.objectives import Stage1Criterion
 
-        n_trials = len(counts)
-        if y is None:
-            self.classes_, y_enc = np.array([]), np.full(n_trials, UNLABELED)
-        else:
-            self.classes_, y_enc = encode_partial_labels(y, n_trials)
+        self.classes_, counts = data.classes, data.counts
         if self.lambda_cls and not len(self.classes_):
             raise ValueError(
                 f"lambda_cls={self.lambda_cls} but no trial is labelled (y is None or every "
@@ -353,11 +353,10 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
                 f"every trial here has {int(counts.max())} window of {self.window_size_} samples. "
                 "Use longer trials or a smaller window_size."
             )
-        train_events, val_events = self._split_events(n_trials, stratify=y_enc)
-        bank = self._fit_input_scaling(bank, counts, self._scaling_events(train_events, y_enc))
+        self._adopt_scaling(data.scaling)
         # Events of one window give no Stage 1 sample: leave them out.
-        train_events = train_events[counts[train_events] >= 2]
-        val_events = val_events[counts[val_events] >= 2]
+        train_events = data.train_events[counts[data.train_events] >= 2]
+        val_events = data.val_events[counts[data.val_events] >= 2]
         weights = dict(
             lambda_latent=self.lambda_latent,
             lambda_cos=self.lambda_cos,
@@ -368,14 +367,14 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         # The score is always recorded; ``selection`` says what early stopping watches.
         score = partial(Stage1Criterion.selection_score, Stage1Criterion(**weights))
         monitor = "valid_selection" if self.selection == "score" else "valid_loss"
-        with seeded(self.random_state):
+        with seeded(data.seed):
             module = self.build_module(n_outputs)
             self._train_net(
                 module,
                 Stage1Criterion,
-                bank,
+                data.bank,
                 counts,
-                y_enc,
+                data.y_enc,
                 train_events,
                 val_events,
                 include_last=False,

@@ -186,12 +186,12 @@ def test_bad_input_at_predict_time():
         EEGVIDClassifier("EEGNetv4", max_epochs=1, **FAST).fit(X, np.zeros(16))
 
 
-def test_a_fit_validates_and_windows_the_data_once(monkeypatch):
+def test_a_fit_validates_windows_splits_and_scales_the_data_once(monkeypatch):
+    """The handoff: Stage 1 trains on what the classifier prepared, nothing re-derived."""
     import skeegvid._base as base
-    import skeegvid.classifier as classifier
-    import skeegvid.pretrain as pretrain
 
-    calls = {"check_trials": 0, "to_windows": 0}
+    names = ["check_trials", "to_windows", "event_train_val_split", "fit_input_scaling"]
+    calls = dict.fromkeys(names, 0)
 
     def counting(name, func):
         def wrapper(*args, **kwargs):
@@ -200,10 +200,9 @@ def test_a_fit_validates_and_windows_the_data_once(monkeypatch):
 
         return wrapper
 
-    monkeypatch.setattr(base, "check_trials", counting("check_trials", base.check_trials))
-    windows = counting("to_windows", classifier.to_windows)
-    monkeypatch.setattr(classifier, "to_windows", windows)
-    monkeypatch.setattr(pretrain, "to_windows", windows)
+    for name in names:
+        monkeypatch.setattr(base, name, counting(name, getattr(base, name)))
     X, y = planted_trials(n_trials=16, seed=0)
-    EEGVIDClassifier("EEGNetv4", max_epochs=1, random_state=0, **FAST).fit(X, y)
-    assert calls == {"check_trials": 1, "to_windows": 1}
+    clf = EEGVIDClassifier("EEGNetv4", max_epochs=1, random_state=0, **FAST).fit(X, y)
+    assert clf.stages_ == ["stage1", "stage2"]
+    assert calls == dict.fromkeys(names, 1)
