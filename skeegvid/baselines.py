@@ -1,10 +1,21 @@
 """Classical anchors (TS+LR, CSP+LDA): moved to :mod:`skeegvid.evaluation.baselines`.
 
-This module re-exports its public names so that old imports keep working.
+Deprecated: ``skeegvid.baselines`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
 """
 
 from __future__ import annotations
 
-from .evaluation.baselines import WindowedClassifier, make_csp_lda, make_ts_lr
+from ._compat import moved_names
 
-__all__ = ["WindowedClassifier", "make_csp_lda", "make_ts_lr"]
+_HOMES = {
+    "WindowedClassifier": "skeegvid.evaluation.baselines",
+    "make_csp_lda": "skeegvid.evaluation.baselines",
+    "make_ts_lr": "skeegvid.evaluation.baselines",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__

@@ -1,69 +1,45 @@
-"""The benchmark runner and report: moved to :mod:`skeegvid.evaluation`.
+"""The benchmark runner and report: moved to :mod:`skeegvid.evaluation` and :mod:`skeegvid.cli`.
 
-The code now lives in :mod:`skeegvid.evaluation.runner` (the model grid and
-:func:`run_benchmark`), :mod:`skeegvid.evaluation.results` (the results
-file), :mod:`skeegvid.evaluation.report` (:func:`make_report`) and
-:mod:`skeegvid.evaluation.study` (the study's numbers); this module
-re-exports their public names so that old imports keep working. The
-``benchmark`` sub-command's parser (:func:`add_benchmark_parser`,
-:func:`run_benchmark_cli`) is in :mod:`skeegvid.cli`; ``python -m
-skeegvid.benchmark ...`` forwards to ``skeegvid benchmark ...``.
+Deprecated: ``skeegvid.benchmark`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
+``python -m skeegvid.benchmark ...`` forwards to ``skeegvid benchmark ...``.
 """
 
 from __future__ import annotations
 
-from .cli import add_benchmark_parser, run_benchmark_cli
-from .evaluation.data import load_dataset
-from .evaluation.protocols import (
-    RESULT_COLUMNS,
-    leave_one_subject_out,
-    pooled_cross_session,
-    within_subject,
-)
-from .evaluation.report import make_report
-from .evaluation.results import EXTRA_COLUMNS, KEY, NA
-from .evaluation.runner import (
-    ANCHORS,
-    BUDGETS,
-    DEFAULT_MODELS,
-    NETWORKS,
-    PROTOCOLS,
-    make_estimator,
-    run_benchmark,
-)
-from .evaluation.study import (
-    STUDY_POOLED,
-    STUDY_POOLED_GAIN,
-    STUDY_SUBJECTWISE,
-    study_gain,
-    study_reference,
-)
+from ._compat import moved_names
 
-__all__ = [
-    "ANCHORS",
-    "BUDGETS",
-    "DEFAULT_MODELS",
-    "EXTRA_COLUMNS",
-    "KEY",
-    "NA",
-    "NETWORKS",
-    "PROTOCOLS",
-    "RESULT_COLUMNS",
-    "STUDY_POOLED",
-    "STUDY_POOLED_GAIN",
-    "STUDY_SUBJECTWISE",
-    "add_benchmark_parser",
-    "leave_one_subject_out",
-    "load_dataset",
-    "make_estimator",
-    "make_report",
-    "pooled_cross_session",
-    "run_benchmark",
-    "run_benchmark_cli",
-    "study_gain",
-    "study_reference",
-    "within_subject",
-]
+_HOMES = {
+    "add_benchmark_parser": "skeegvid.cli",
+    "run_benchmark_cli": "skeegvid.cli",
+    "load_dataset": "skeegvid.evaluation.data",
+    "RESULT_COLUMNS": "skeegvid.evaluation.protocols",
+    "leave_one_subject_out": "skeegvid.evaluation.protocols",
+    "pooled_cross_session": "skeegvid.evaluation.protocols",
+    "within_subject": "skeegvid.evaluation.protocols",
+    "make_report": "skeegvid.evaluation.report",
+    "EXTRA_COLUMNS": "skeegvid.evaluation.results",
+    "KEY": "skeegvid.evaluation.results",
+    "NA": "skeegvid.evaluation.results",
+    "ANCHORS": "skeegvid.evaluation.runner",
+    "BUDGETS": "skeegvid.evaluation.runner",
+    "DEFAULT_MODELS": "skeegvid.evaluation.runner",
+    "NETWORKS": "skeegvid.evaluation.runner",
+    "PROTOCOLS": "skeegvid.evaluation.runner",
+    "make_estimator": "skeegvid.evaluation.runner",
+    "run_benchmark": "skeegvid.evaluation.runner",
+    "STUDY_POOLED": "skeegvid.evaluation.study",
+    "STUDY_POOLED_GAIN": "skeegvid.evaluation.study",
+    "STUDY_SUBJECTWISE": "skeegvid.evaluation.study",
+    "study_gain": "skeegvid.evaluation.study",
+    "study_reference": "skeegvid.evaluation.study",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__
 
 
 if __name__ == "__main__":  # pragma: no cover

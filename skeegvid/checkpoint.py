@@ -1,5 +1,19 @@
-"""Moved: :class:`TrainingCheckpoint` lives in :mod:`skeegvid.callbacks`."""
+""":class:`TrainingCheckpoint`: moved to :mod:`skeegvid.callbacks`.
 
-from .callbacks import TrainingCheckpoint
+Deprecated: ``skeegvid.checkpoint`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
+"""
 
-__all__ = ["TrainingCheckpoint"]
+from __future__ import annotations
+
+from ._compat import moved_names
+
+_HOMES = {
+    "TrainingCheckpoint": "skeegvid.callbacks",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__

@@ -138,8 +138,8 @@ def _make_pipeline(cfg: DemoConfig, sfreq: float, grid_shape, name: str, pretrai
 def _selection(cfg: DemoConfig, decoder, X_test, y_test, grid_shape):
     """Candidate-constrained selection on simulated scenes, one per test trial."""
     from .datasets.scenes import simulate_scene
-    from .segmenters import ClassicalSegmenter
     from .selection import CandidateSelector, masks_to_cells
+    from .selection.segmenters import ClassicalSegmenter
 
     rng = np.random.default_rng(cfg.seed + 1)
     n_cells = grid_shape[0] * grid_shape[1]
@@ -180,8 +180,8 @@ def _figures(out: Path, fitted: dict, X_test, y_test, grid_shape, scene, cands):
     from matplotlib.figure import Figure
     from matplotlib.ticker import PercentFormatter
 
-    from .plot_selection import plot_selection
     from .plotting import plot_grid_posterior, plot_history
+    from .selection.plot import plot_selection
 
     n_cells = grid_shape[0] * grid_shape[1]
     fig = Figure(figsize=(12, 8.5), layout="constrained")

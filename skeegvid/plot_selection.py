@@ -1,10 +1,19 @@
-"""Old home of the selection figure; the code lives in :mod:`skeegvid.selection.plot`.
+"""The selection figure: moved to :mod:`skeegvid.selection.plot`.
 
-Kept so that ``from skeegvid.plot_selection import plot_selection`` still works.
+Deprecated: ``skeegvid.plot_selection`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
 """
 
 from __future__ import annotations
 
-from .selection.plot import plot_selection
+from ._compat import moved_names
 
-__all__ = ["plot_selection"]
+_HOMES = {
+    "plot_selection": "skeegvid.selection.plot",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__

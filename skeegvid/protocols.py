@@ -1,28 +1,25 @@
 """The study's evaluation protocols: moved to :mod:`skeegvid.evaluation`.
 
-The code now lives in :mod:`skeegvid.evaluation.protocols` (the protocols)
-and :mod:`skeegvid.evaluation.data` (:func:`load_dataset`,
-:func:`split_sessions`); this module re-exports its public names so that old
-imports keep working.
+Deprecated: ``skeegvid.protocols`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
 """
 
 from __future__ import annotations
 
-from .evaluation.data import load_dataset, split_sessions
-from .evaluation.protocols import (
-    DEFAULT_SEEDS,
-    RESULT_COLUMNS,
-    leave_one_subject_out,
-    pooled_cross_session,
-    within_subject,
-)
+from ._compat import moved_names
 
-__all__ = [
-    "DEFAULT_SEEDS",
-    "RESULT_COLUMNS",
-    "leave_one_subject_out",
-    "load_dataset",
-    "pooled_cross_session",
-    "split_sessions",
-    "within_subject",
-]
+_HOMES = {
+    "load_dataset": "skeegvid.evaluation.data",
+    "split_sessions": "skeegvid.evaluation.data",
+    "DEFAULT_SEEDS": "skeegvid.evaluation.protocols",
+    "RESULT_COLUMNS": "skeegvid.evaluation.protocols",
+    "leave_one_subject_out": "skeegvid.evaluation.protocols",
+    "pooled_cross_session": "skeegvid.evaluation.protocols",
+    "within_subject": "skeegvid.evaluation.protocols",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__

@@ -1,11 +1,22 @@
-"""Old home of the object segmenters; the code lives in :mod:`skeegvid.selection.segmenters`.
+"""Object segmenters: moved to :mod:`skeegvid.selection.segmenters`.
 
-Kept so that ``from skeegvid.segmenters import ClassicalSegmenter`` (and the
-other names below) still works.
+Deprecated: ``skeegvid.segmenters`` still gives its old names, each with a
+DeprecationWarning naming its new home (see :mod:`skeegvid._compat`).
 """
 
 from __future__ import annotations
 
-from .selection.segmenters import ClassicalSegmenter, SAMSegmenter, Segmenter, check_image
+from ._compat import moved_names
 
-__all__ = ["ClassicalSegmenter", "SAMSegmenter", "Segmenter", "check_image"]
+_HOMES = {
+    "ClassicalSegmenter": "skeegvid.selection.segmenters",
+    "SAMSegmenter": "skeegvid.selection.segmenters",
+    "Segmenter": "skeegvid.selection.segmenters",
+    "check_image": "skeegvid.selection.segmenters",
+}
+__all__ = sorted(_HOMES)
+__getattr__ = moved_names(__name__, _HOMES)
+
+
+def __dir__():
+    return __all__
