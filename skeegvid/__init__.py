@@ -49,10 +49,10 @@ _LAZY = {
 def __getattr__(name: str):
     if name == "EEGNetv4":
         # braindecode renamed EEGNetv4 to EEGNet; keep the old name importable.
-        from ._runtime import install_warning_filters
+        from ._runtime import known_warnings_hidden
 
-        install_warning_filters()
-        from braindecode.models import EEGNet
+        with known_warnings_hidden():  # braindecode warns while importing
+            from braindecode.models import EEGNet
 
         return EEGNet
     if name in _LAZY:

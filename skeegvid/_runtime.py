@@ -1,16 +1,25 @@
 """Process-level settings: torch threads and the known-harmless third-party warnings.
 
+A library must not change its user's warning state, so the filters are never
+installed at import: :func:`known_warnings_hidden` applies them around the
+calls that warn (the braindecode import, model construction, MOABB's data
+loading) and restores the caller's filters afterwards; the ``skeegvid``
+command (:func:`skeegvid.cli.main`) applies them while it runs.
+
 Kept light: torch is imported only inside the thread helpers.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 __all__ = [
     "KNOWN_HARMLESS_WARNINGS",
     "TorchThreads",
     "install_warning_filters",
+    "known_warnings_hidden",
     "set_torch_threads",
 ]
 
@@ -53,6 +62,34 @@ def install_warning_filters() -> None:
     """
     for message, module, _why in KNOWN_HARMLESS_WARNINGS:
         warnings.filterwarnings("ignore", message=message, module=module)
+
+
+@contextmanager
+def known_warnings_hidden() -> Iterator[None]:
+    """Hide the known-harmless warnings inside the block; take the filters out after it.
+
+    Only the filters this block added are removed at its end (one the caller
+    had installed already stays), and every other filter stays as it is: the
+    caller's own (an ``"error"`` filter still raises on any other warning)
+    and those a library installs while it is imported inside the block. So,
+    unlike :class:`warnings.catch_warnings`, it can wrap a first import.
+    Like it, it is not thread-safe.
+
+    Yields
+    ------
+    None
+    """
+    before = list(warnings.filters)
+    install_warning_filters()
+    added = [f for f in warnings.filters if f not in before]
+    try:
+        yield
+    finally:
+        for item in added:
+            if item in warnings.filters:
+                warnings.filters.remove(item)
+        # What warnings.filterwarnings does after a change (so caches see the removal).
+        getattr(warnings, "_filters_mutated", lambda: None)()
 
 
 def set_torch_threads(n_threads: int | None) -> int:

@@ -381,7 +381,10 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    return int(args.func(args) or 0)
+    from ._runtime import known_warnings_hidden
+
+    with known_warnings_hidden():  # the command's run only, not its caller's process
+        return int(args.func(args) or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

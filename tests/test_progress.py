@@ -21,6 +21,7 @@ from skeegvid._runtime import (
     KNOWN_HARMLESS_WARNINGS,
     TorchThreads,
     install_warning_filters,
+    known_warnings_hidden,
     set_torch_threads,
 )
 from skeegvid.progress import EpochProgress, format_seconds
@@ -160,27 +161,38 @@ def test_torch_threads_context_restores():
 
 
 # ------------------------------------------------------------------ warning filters
-def test_filters_are_narrow_and_installed():
-    install_warning_filters()
+def test_filters_are_narrow_and_scoped():
     ours = {(message, module) for message, module, _ in KNOWN_HARMLESS_WARNINGS}
-    found = {
-        (f[1].pattern, f[3].pattern)
-        for f in warnings.filters
-        if f[0] == "ignore" and f[1] is not None and f[3] is not None
-    }
-    assert ours <= found
-    for _action, message, category, module, _ in warnings.filters:
-        if message is not None and module is not None and (message.pattern, module.pattern) in ours:
-            assert category is Warning  # message-specific, not a whole category
-    # Idempotent: installing twice adds nothing.
-    n_filters = len(warnings.filters)
-    install_warning_filters()
-    assert len(warnings.filters) == n_filters
+
+    def present():
+        return {
+            (f[1].pattern, f[3].pattern)
+            for f in warnings.filters
+            if f[0] == "ignore" and f[1] is not None and f[3] is not None
+        }
+
+    before = list(warnings.filters)
+    with known_warnings_hidden():
+        assert ours <= present()
+        for _action, message, category, module, _ in warnings.filters:
+            if message is not None and module is not None:
+                if (message.pattern, module.pattern) in ours:
+                    assert category is Warning  # message-specific, not a whole category
+        # Idempotent: installing twice adds nothing.
+        n_filters = len(warnings.filters)
+        install_warning_filters()
+        assert len(warnings.filters) == n_filters
+    assert warnings.filters == before  # the caller's filters, restored
 
 
 _NOISY = """
 import braindecode.models as models
 models.EEGNet(n_chans=4, n_outputs=2, n_times=256)
+import wfdb
+"""
+_QUIET = """
+from skeegvid.nn.backbone import build_backbone
+build_backbone("EEGNetv4", n_chans=4, n_outputs=2, n_times=256)
 import wfdb
 """
 _KNOWN = ("Montage name 'standard_1020' is deprecated", "final_layer_with_constraint", "inplace")
@@ -199,25 +211,36 @@ def _stderr_of(code: str, tmp_path) -> str:
     return result.stderr
 
 
-def test_importing_braindecode_through_skeegvid_prints_no_known_warning(tmp_path):
+def test_braindecode_through_skeegvid_prints_no_known_warning(tmp_path):
     # Without skeegvid's filters the known warnings do appear (else this test proves nothing).
     control = _stderr_of(_NOISY, tmp_path)
     if not all(text in control for text in _KNOWN):  # pragma: no cover - other library versions
         pytest.skip(f"this braindecode/MNE/pandas no longer warns: {control[-500:]}")
-    quiet = _stderr_of("import skeegvid.nn.backbone\n" + _NOISY, tmp_path)
+    quiet = _stderr_of(_QUIET, tmp_path)
     assert not any(text in quiet for text in _KNOWN), quiet
 
 
-@pytest.mark.parametrize("package", ["skeegvid.nn", "skeegvid.datasets"])
-def test_both_entry_packages_install_the_filters(package, tmp_path):
-    code = f"""
+def test_importing_and_using_skeegvid_leaves_the_warning_filters_unchanged(tmp_path):
+    """A library must not change its user's warning state (the filters are scoped)."""
+    code = """
 import warnings
-from skeegvid._runtime import KNOWN_HARMLESS_WARNINGS
-ours = {{(m, mod) for m, mod, _ in KNOWN_HARMLESS_WARNINGS}}
-def present():
-    return {{(f[1].pattern, f[3].pattern) for f in warnings.filters if f[1] and f[3]}} & ours
-assert not present()
-import {package}
-assert present() == ours, present()
+# The libraries install their own filters when imported: take those first.
+import torch, braindecode.models, moabb, mne, sklearn, skorch
+before = list(warnings.filters)
+import skeegvid, skeegvid.nn, skeegvid.nn.encoder, skeegvid.datasets, skeegvid.evaluation
+assert warnings.filters == before, "import"
+from skeegvid.nn.backbone import build_backbone
+build_backbone("EEGNetv4", n_chans=4, n_outputs=2, n_times=256)
+skeegvid.EEGNetv4, skeegvid.datasets.make_moabb_paradigm
+assert warnings.filters == before, "use"
 """
     _stderr_of(code, tmp_path)
+
+
+def test_a_first_import_inside_the_scope_keeps_the_filters_that_library_installs():
+    before = list(warnings.filters)
+    with known_warnings_hidden():
+        warnings.filterwarnings("ignore", message="a library's own filter")
+        theirs = warnings.filters[0]
+    assert warnings.filters == [theirs, *before]
+    warnings.filters.remove(theirs)

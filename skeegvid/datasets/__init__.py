@@ -8,10 +8,8 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from .._runtime import install_warning_filters as _install_warning_filters
+from .._runtime import known_warnings_hidden
 from .simulated import VIG48_CHANNELS, simulate_vig48
-
-_install_warning_filters()  # before MOABB, MNE or wfdb are imported (skeegvid._runtime)
 
 __all__ = [
     "BCIIV2B_CHANNELS",
@@ -47,7 +45,8 @@ _LAZY = {
 
 def __getattr__(name: str):
     if name in _LAZY:
-        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        with known_warnings_hidden():  # MOABB, MNE and wfdb warn while importing
+            return getattr(import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -54,7 +54,10 @@ def load_dataset(dataset, subjects=None) -> tuple[np.ndarray, np.ndarray, pd.Dat
     metadata : DataFrame with at least ``subject`` and ``session``, index 0..n-1
     name : str
     """
-    from moabb.datasets.base import BaseDataset
+    from .._runtime import known_warnings_hidden
+
+    with known_warnings_hidden():  # MOABB, MNE and wfdb warn while importing
+        from moabb.datasets.base import BaseDataset
 
     if isinstance(dataset, BaseDataset):
         name = _dataset_name(dataset)
@@ -66,7 +69,8 @@ def load_dataset(dataset, subjects=None) -> tuple[np.ndarray, np.ndarray, pd.Dat
             from ..datasets import make_moabb_paradigm
 
             subj = list(dataset.subject_list) if subjects is None else list(subjects)
-            X, y, meta = make_moabb_paradigm(dataset).get_data(dataset, subjects=subj)
+            with known_warnings_hidden():  # MNE's epochs metadata, on pandas 3
+                X, y, meta = make_moabb_paradigm(dataset).get_data(dataset, subjects=subj)
         return X, np.asarray(y), meta.reset_index(drop=True), name
 
     name = "arrays"

@@ -23,6 +23,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from .._runtime import known_warnings_hidden
 from .registry import BACKBONE_ALIASES, resolve_backbone_class
 
 __all__ = [
@@ -294,7 +295,8 @@ def build_backbone(
                 )
                 module_kwargs.update(adapted)
         try:
-            model = cls(**kwargs, **module_kwargs)
+            with known_warnings_hidden():  # e.g. braindecode's EEGNet on its own default
+                model = cls(**kwargs, **module_kwargs)
         except Exception as err:
             raise _shape_error(name, cls, shape, err) from err
 

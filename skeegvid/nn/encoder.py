@@ -17,10 +17,10 @@ takes ``(batch, n_chans, n_times)`` and returns class logits through
 from __future__ import annotations
 
 import torch
-from braindecode.models.base import EEGModuleMixin
 from torch import nn
 from torch.nn import functional as F
 
+from .._runtime import known_warnings_hidden
 from .statistics import (  # noqa: F401  (importable from here, as before)
     DESCRIPTOR_NAMES,
     SPECTRAL_BAND,
@@ -28,6 +28,9 @@ from .statistics import (  # noqa: F401  (importable from here, as before)
     statistical_descriptors,
     statistical_features,
 )
+
+with known_warnings_hidden():  # braindecode warns while importing (skeegvid._runtime)
+    from braindecode.models.base import EEGModuleMixin
 
 __all__ = [
     "DESCRIPTOR_NAMES",

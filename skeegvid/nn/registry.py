@@ -12,6 +12,8 @@ import difflib
 
 from torch import nn
 
+from .._runtime import known_warnings_hidden
+
 __all__ = ["BACKBONE_ALIASES", "resolve_backbone_class"]
 
 #: Short names accepted for backbones, looked up case-insensitively (keys are
@@ -40,8 +42,9 @@ def _local_models() -> dict[str, type]:
 
 
 def _braindecode_models() -> dict[str, type]:
-    import braindecode.models as bd_models
-    from braindecode.models.util import models_dict
+    with known_warnings_hidden():  # braindecode warns while importing (skeegvid._runtime)
+        import braindecode.models as bd_models
+        from braindecode.models.util import models_dict
 
     # braindecode's own registry first; then every other model class it exports
     # (some, e.g. HybridNet, are importable but not registered).
