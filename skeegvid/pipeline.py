@@ -18,7 +18,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.pipeline import make_pipeline as _sklearn_make_pipeline
 from sklearn.utils.metaestimators import available_if
 
-__all__ = ["WindowPipeline", "make_pipeline"]
+__all__ = ["WindowPipeline", "as_window_pipeline", "make_pipeline"]
 
 #: Methods of the final step routed through the transformers.
 WINDOW_METHODS = (
@@ -102,3 +102,30 @@ def make_pipeline(*steps, memory=None, transform_input=None, verbose: bool = Fal
     """
     named = _sklearn_make_pipeline(*steps).steps  # scikit-learn's automatic names
     return WindowPipeline(named, memory=memory, transform_input=transform_input, verbose=verbose)
+
+
+def as_window_pipeline(estimator):
+    """``estimator`` with its per-window methods routed: a plain Pipeline becomes a WindowPipeline.
+
+    The new pipeline holds the same step objects (nothing is copied or
+    refitted); a final step that is itself a plain Pipeline is converted too.
+    Any other estimator, a :class:`WindowPipeline` included, is returned as is.
+
+    Parameters
+    ----------
+    estimator : estimator
+        Fitted or not.
+
+    Returns
+    -------
+    estimator
+    """
+    if type(estimator) is not Pipeline:
+        return estimator
+    *head, (name, last) = estimator.steps
+    return WindowPipeline(
+        [*head, (name, as_window_pipeline(last))],
+        memory=estimator.memory,
+        transform_input=getattr(estimator, "transform_input", None),
+        verbose=estimator.verbose,
+    )

@@ -52,3 +52,32 @@ def test_methods_exist_only_when_the_final_step_has_them():
     probe = make_pipeline(ChannelStandardizer(), TLPPretrainer("EEGNetv4", **FAST))
     assert hasattr(probe, "transform_windows")
     assert not hasattr(probe, "score_windows")
+
+
+def test_a_plain_pipeline_is_routed_with_the_same_fitted_steps(fitted):
+    from sklearn.pipeline import Pipeline
+
+    from skeegvid.evaluation.fitting import _predict
+    from skeegvid.pipeline import as_window_pipeline
+
+    pipe, X, _ = fitted
+    plain = Pipeline(pipe.steps)
+    assert not hasattr(plain, "predict_windows")
+    routed = as_window_pipeline(plain)
+    assert isinstance(routed, WindowPipeline) and routed[-1] is pipe[-1]
+    np.testing.assert_array_equal(routed.predict_windows(X), pipe.predict_windows(X))
+    nested = as_window_pipeline(Pipeline([("outer", ChannelStandardizer()), ("inner", plain)]))
+    assert hasattr(nested, "predict_windows")
+    assert as_window_pipeline(pipe[-1]) is pipe[-1]  # not a Pipeline: as is
+    trial, windows, index = _predict(plain, X)  # the protocols' prediction, one routing
+    np.testing.assert_array_equal(windows, pipe.predict_windows(X))
+    np.testing.assert_array_equal(index, pipe.window_trial_index(X))
+
+
+def test_the_benchmark_estimators_are_window_pipelines():
+    from skeegvid.evaluation.grid import make_estimator
+
+    est = make_estimator("eegnet", pretrain=True, seed=0, sfreq=64.0)
+    assert isinstance(est, WindowPipeline) and hasattr(est, "predict_with_windows")
+    anchor = make_estimator("tsrl-win", pretrain=False, seed=0, sfreq=64.0)
+    assert isinstance(anchor, WindowPipeline) and hasattr(anchor, "predict_windows")

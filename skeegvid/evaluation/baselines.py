@@ -23,6 +23,7 @@ from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from ..decisions import WindowDecisionMixin
+from ..pipeline import WindowPipeline
 from ..preprocessing import make_preprocessing
 from ..validation import check_trials
 from ..windows import to_windows, trial_index
@@ -127,7 +128,7 @@ def _anchor_preprocessing(sfreq: float, l_freq: float, h_freq: float) -> Pipelin
 def _finish(preprocessing, clf, window_size):
     if window_size is not None:
         clf = WindowedClassifier(clf, window_size=int(window_size))
-    return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
+    return WindowPipeline([("preprocessing", preprocessing), ("classifier", clf)])
 
 
 def make_ts_lr(

@@ -16,6 +16,7 @@ import pandas as pd
 from sklearn.base import clone
 
 from ..labels import unlabeled_mask
+from ..pipeline import as_window_pipeline
 from .data import _subset
 from .semisupervised import fit_set
 
@@ -24,35 +25,28 @@ __all__: list[str] = []
 
 # -- estimators -----------------------------------------------------------------------
 def _make_estimator(estimator, seed):
-    """A fresh estimator for one fit: the factory's output, or a seeded clone."""
+    """A fresh estimator for one fit: the factory's output, or a seeded clone.
+
+    A plain Pipeline comes back as a :class:`~skeegvid.pipeline.WindowPipeline`
+    (the same steps), so the per-window methods route through its transformers.
+    """
     if callable(estimator) and not hasattr(estimator, "fit"):
         est = estimator(seed)
         if not hasattr(est, "fit"):
             raise TypeError(
                 f"The estimator factory returned {type(est).__name__}, not an estimator."
             )
-        return est
+        return as_window_pipeline(est)
     est = clone(estimator)
     seeds = {k: seed for k in est.get_params(deep=True) if k.endswith("random_state")}
     if seeds:
         est.set_params(**seeds)
-    return est
+    return as_window_pipeline(est)
 
 
 def _final_step(est):
     steps = getattr(est, "steps", None)
     return _final_step(steps[-1][1]) if steps else est
-
-
-def _transform_to_final(est, X):
-    """Apply every step but the last (recursively through nested Pipelines)."""
-    steps = getattr(est, "steps", None)
-    if not steps:
-        return X, est
-    for _, step in steps[:-1]:
-        if step is not None and step != "passthrough":
-            X = step.transform(X)
-    return _transform_to_final(steps[-1][1], X)
 
 
 def _default_model_name(estimator) -> str:
@@ -78,20 +72,21 @@ def _predict(est, X) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     A final step with ``predict_with_windows``
     (:class:`~skeegvid.decisions.WindowDecisionMixin`) gives all three from one
     model run; otherwise ``predict`` then ``predict_windows`` and
-    ``window_trial_index`` where the step has them.
+    ``window_trial_index`` where the step has them. A Pipeline's transformers
+    are applied by :class:`~skeegvid.pipeline.WindowPipeline`'s routing.
 
     Returns
     -------
     trial_pred : ndarray of shape (n_trials,)
     window_pred, window_trial : ndarray of shape (n_windows_total,) or None
     """
-    Xt, final = _transform_to_final(est, X)
-    if hasattr(final, "predict_with_windows"):
-        trial_pred, win_pred, win_index = final.predict_with_windows(Xt)
+    est = as_window_pipeline(est)
+    if hasattr(est, "predict_with_windows"):
+        trial_pred, win_pred, win_index = est.predict_with_windows(X)
         return np.asarray(trial_pred), np.asarray(win_pred), np.asarray(win_index)
-    trial_pred = np.asarray(final.predict(Xt))
-    if hasattr(final, "predict_windows") and hasattr(final, "window_trial_index"):
-        return trial_pred, np.asarray(final.predict_windows(Xt)), final.window_trial_index(Xt)
+    trial_pred = np.asarray(est.predict(X))
+    if hasattr(est, "predict_windows") and hasattr(est, "window_trial_index"):
+        return trial_pred, np.asarray(est.predict_windows(X)), est.window_trial_index(X)
     return trial_pred, None, None
 
 

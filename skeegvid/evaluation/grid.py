@@ -134,11 +134,10 @@ def make_estimator(
 
     Returns
     -------
-    sklearn.pipeline.Pipeline
+    skeegvid.pipeline.WindowPipeline
         Steps ``"preprocessing"`` and ``"classifier"``.
     """
-    from sklearn.pipeline import Pipeline
-
+    from ..pipeline import WindowPipeline
     from .baselines import make_csp_lda, make_ts_lr
 
     window = int(round(sfreq))
@@ -198,7 +197,7 @@ def make_estimator(
     # No standardisation step here: fitted on every training trial, it would see
     # the validation events that the estimator splits off inside fit (method §2).
     preprocessing = make_preprocessing(float(sfreq), standardize=False)
-    return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
+    return WindowPipeline([("preprocessing", preprocessing), ("classifier", clf)])
 
 
 # -- arguments ---------------------------------------------------------------------------
