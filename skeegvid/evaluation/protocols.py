@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
 
 import pandas as pd
 
@@ -71,9 +70,44 @@ RESULT_COLUMNS = [
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 
 
+# -- the fold rules: (subject label, training mask, test mask) per fold -------------
+def _pooled_folds(meta, dataset, train_sessions=None):
+    train = split_sessions(meta, dataset, train_sessions)
+    yield "all", train, ~train
+
+
+def _within_folds(meta, dataset, train_sessions=None):
+    train_all = split_sessions(meta, dataset, train_sessions)
+    subj = meta["subject"].to_numpy()
+    for subject in sorted(pd.unique(subj)):
+        rows = subj == subject
+        yield subject, rows & train_all, rows & ~train_all
+
+
+def _loso_folds(meta, dataset, held_out=None):
+    subj = meta["subject"].to_numpy()
+    everyone = sorted(pd.unique(subj))
+    if len(everyone) < 2:
+        raise ValueError(f"Leave-one-subject-out needs two subjects or more; got {everyone}.")
+    targets = everyone if held_out is None else list(held_out)
+    unknown = [s for s in targets if s not in everyone]
+    if unknown:
+        raise ValueError(f"held_out subjects {unknown} are not in the data ({everyone}).")
+    for subject in targets:
+        test = subj == subject
+        yield subject, ~test, test
+
+
+#: Protocol name -> (fold rule, whether each fold also gets one row per subject).
+_PROTOCOLS = {
+    "pooled": (_pooled_folds, True),
+    "within": (_within_folds, False),
+    "loso": (_loso_folds, False),
+}
+
+
 def _run(
     protocol: str,
-    folds: Callable,
     dataset,
     estimator,
     *,
@@ -83,20 +117,26 @@ def _run(
     pretrain_label,
     n_jobs,
     verbose,
-    per_subject,
-    stage1_data="train",
-    label_fraction=1.0,
+    stage1_data,
+    label_fraction,
+    **fold_args,
 ) -> pd.DataFrame:
+    """The one implementation of the three protocols: folds x seeds, fitted with joblib."""
     from joblib import Parallel, delayed
 
     if stage1_data not in STAGE1_DATA:
         raise ValueError(f"stage1_data must be one of {STAGE1_DATA}, got {stage1_data!r}.")
     label_fraction = check_label_fraction(label_fraction)
+    folds, per_subject = _PROTOCOLS[protocol]
 
     X, y, meta, name = load_dataset(dataset, subjects)
     model_name = model_name or _default_model_name(estimator)
     pretrain_label = pretrain_label or _default_pretrain_label(estimator)
-    jobs = [(seed, fold, train, test) for seed in seeds for fold, train, test in folds(meta)]
+    jobs = [
+        (seed, fold, train, test)
+        for seed in seeds
+        for fold, train, test in folds(meta, dataset, **fold_args)
+    ]
 
     def one(seed, fold, train, test):
         start = time.perf_counter()
@@ -181,6 +221,18 @@ _HELD_OUT = """    held_out : list of int, optional
 """
 
 
+def _protocol_doc(extra: str):
+    """Complete a protocol's docstring with the parameters the three protocols share."""
+
+    def decorate(func):
+        func.__doc__ = func.__doc__.rstrip() + "\n" + _DOC_PARAMS.format(extra=extra)
+        return func
+
+    return decorate
+
+
+# -- the protocols: each passes its arguments, as given, to the one implementation ------
+@_protocol_doc(_TRAIN_SESSIONS)
 def pooled_cross_session(
     dataset,
     estimator,
@@ -195,38 +247,18 @@ def pooled_cross_session(
     stage1_data: str = "train",
     label_fraction: float = 1.0,
 ) -> pd.DataFrame:
-    def folds(meta):
-        train = split_sessions(meta, dataset, train_sessions)
-        yield "all", train, ~train
-
-    return _run(
-        "pooled",
-        folds,
-        dataset,
-        estimator,
-        seeds=seeds,
-        subjects=subjects,
-        model_name=model_name,
-        pretrain_label=pretrain_label,
-        n_jobs=n_jobs,
-        verbose=verbose,
-        per_subject=True,
-        stage1_data=stage1_data,
-        label_fraction=label_fraction,
-    )
-
-
-_POOLED_CROSS_SESSION_DOC = """Pooled cross-session: one model on every subject's training sessions.
+    """Pooled cross-session: one model on every subject's training sessions.
 
     The study's pooled protocol (method §9), tested on every subject's
-    evaluation sessions; one row with subject
-    ``"all"`` per seed, then one row per subject from the same fitted model.
-    Sessions are split by :func:`~skeegvid.evaluation.data.split_sessions` (``train_sessions``
+    evaluation sessions; one row with subject ``"all"`` per seed, then one
+    row per subject from the same fitted model. Sessions are split by
+    :func:`~skeegvid.evaluation.data.split_sessions` (``train_sessions``
     overrides it).
-"""
-pooled_cross_session.__doc__ = _POOLED_CROSS_SESSION_DOC + _DOC_PARAMS.format(extra=_TRAIN_SESSIONS)
+    """
+    return _run("pooled", **locals())
 
 
+@_protocol_doc(_TRAIN_SESSIONS)
 def within_subject(
     dataset,
     estimator,
@@ -241,38 +273,15 @@ def within_subject(
     stage1_data: str = "train",
     label_fraction: float = 1.0,
 ) -> pd.DataFrame:
-    def folds(meta):
-        train_all = split_sessions(meta, dataset, train_sessions)
-        subj = meta["subject"].to_numpy()
-        for subject in sorted(pd.unique(subj)):
-            rows = subj == subject
-            yield subject, rows & train_all, rows & ~train_all
-
-    return _run(
-        "within",
-        folds,
-        dataset,
-        estimator,
-        seeds=seeds,
-        subjects=subjects,
-        model_name=model_name,
-        pretrain_label=pretrain_label,
-        n_jobs=n_jobs,
-        verbose=verbose,
-        per_subject=False,
-        stage1_data=stage1_data,
-        label_fraction=label_fraction,
-    )
-
-
-_WITHIN_SUBJECT_DOC = """Within-subject cross-session: one model per subject (method §9).
+    """Within-subject cross-session: one model per subject (method §9).
 
     Each subject's training sessions -> its evaluation sessions
     (:func:`~skeegvid.evaluation.data.split_sessions`); one row per subject and seed.
-"""
-within_subject.__doc__ = _WITHIN_SUBJECT_DOC + _DOC_PARAMS.format(extra=_TRAIN_SESSIONS)
+    """
+    return _run("within", **locals())
 
 
+@_protocol_doc(_HELD_OUT)
 def leave_one_subject_out(
     dataset,
     estimator,
@@ -287,37 +296,7 @@ def leave_one_subject_out(
     stage1_data: str = "train",
     label_fraction: float = 1.0,
 ) -> pd.DataFrame:
-    def folds(meta):
-        subj = meta["subject"].to_numpy()
-        everyone = sorted(pd.unique(subj))
-        if len(everyone) < 2:
-            raise ValueError(f"Leave-one-subject-out needs two subjects or more; got {everyone}.")
-        targets = everyone if held_out is None else list(held_out)
-        unknown = [s for s in targets if s not in everyone]
-        if unknown:
-            raise ValueError(f"held_out subjects {unknown} are not in the data ({everyone}).")
-        for subject in targets:
-            test = subj == subject
-            yield subject, ~test, test
-
-    return _run(
-        "loso",
-        folds,
-        dataset,
-        estimator,
-        seeds=seeds,
-        subjects=subjects,
-        model_name=model_name,
-        pretrain_label=pretrain_label,
-        n_jobs=n_jobs,
-        verbose=verbose,
-        per_subject=False,
-        stage1_data=stage1_data,
-        label_fraction=label_fraction,
-    )
-
-
-_LEAVE_ONE_SUBJECT_OUT_DOC = """Leave-one-subject-out: all other subjects -> the held-out one.
+    """Leave-one-subject-out: all other subjects -> the held-out one.
 
     The study's cross-subject protocol (method §9). Every session of the
     other subjects trains; every session of the held-out subject tests, and
@@ -326,5 +305,5 @@ _LEAVE_ONE_SUBJECT_OUT_DOC = """Leave-one-subject-out: all other subjects -> the
     per held-out subject and seed; ``held_out`` restricts which subjects are
     held out in turn (the training pool stays every other subject in
     ``subjects``).
-"""
-leave_one_subject_out.__doc__ = _LEAVE_ONE_SUBJECT_OUT_DOC + _DOC_PARAMS.format(extra=_HELD_OUT)
+    """
+    return _run("loso", **locals())
