@@ -220,7 +220,7 @@ class ContextEstimatorMixin:
             lr=self.lr,
             optimizer__weight_decay=self.weight_decay,
             # One fused kernel per step instead of a loop over parameters: the
-            # same update rule, measured 13 % faster per Stage 1 step on CPU.
+            # same update rule, fewer kernel launches.
             **({"optimizer__fused": True} if _has_fused_adamw(self.device) else {}),
             batch_size=self._events_per_batch(batch_counts),
             max_epochs=self.max_epochs,

@@ -34,12 +34,12 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         L = lambda_latent * MSE + lambda_cos * (1 - cos)
             + lambda_var * V + lambda_cov * R + lambda_cls * CE
 
-    The raw error drifts with the EMA target's growing scale (pooled 2b: its
-    variance grew 0.0006 -> 2.4 in 30 epochs), so the raw validation loss
-    picks an early epoch; early stopping watches a scale-free score
-    (``selection``). Normalised targets and anti-collapse terms exist
-    (``target_norm``, ``lambda_var``, ``lambda_cov``), off by default: on
-    pooled 2b they left EEGNet's linear probe at chance.
+    The raw error drifts with the EMA target's growing scale, so the raw
+    validation loss picks an early epoch; early stopping watches a
+    scale-free score instead (``selection``). Normalised targets and
+    anti-collapse terms exist (``target_norm``, ``lambda_var``,
+    ``lambda_cov``), off by default. The usage guide gives the measurements
+    behind both choices ("What Stage 1 optimises, and which epoch it keeps").
 
     Parameters
     ----------

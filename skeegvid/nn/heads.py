@@ -3,8 +3,9 @@
 The EEG-VID stack keeps the study's two-layer intent Transformer and RoPE
 predictor. A braindecode backbone gets light heads, one layer each with a
 feed-forward width of ``latent_dim``: the study's "light auxiliary
-classifier" of the TLP variants (method §7). EEGNet's body has about 1.15 k
-parameters; the full heads have about 600 k and dominated Stage 1's time.
+classifier" of the TLP variants (method §7): with the full heads, a light
+backbone such as EEGNet would spend most of Stage 1 in its heads (the usage
+guide gives the parameter counts).
 """
 
 from __future__ import annotations
