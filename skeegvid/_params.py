@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from .labels import UNLABELED
 from .scaling import check_scaling
 
-__all__ = ["check_pretrainer_params"]
+__all__ = ["check_pretrainer_params", "check_stage1_data"]
 
 
 def check_pretrainer_params(est, *, selections, heads) -> None:
@@ -32,3 +35,27 @@ def check_pretrainer_params(est, *, selections, heads) -> None:
     ]:
         if getattr(est, name) not in allowed:
             raise ValueError(f"{name} must be one of {allowed}, got {getattr(est, name)!r}.")
+
+
+def check_stage1_data(est, counts: np.ndarray) -> None:
+    """Raise a ValueError when Stage 1 cannot train on these trials.
+
+    Parameters
+    ----------
+    est : TLPPretrainer
+        With ``classes_`` set (empty when no trial is labelled).
+    counts : ndarray of shape (n_trials,)
+        Windows per trial.
+    """
+    if est.lambda_cls and not len(est.classes_):
+        raise ValueError(
+            f"lambda_cls={est.lambda_cls} but no trial is labelled (y is None or every "
+            f"label is the unlabelled marker {UNLABELED}): the weak label guidance needs "
+            "labels. Label some trials, or set lambda_cls=0 for pure latent prediction."
+        )
+    if counts.max() < 2:
+        raise ValueError(
+            f"Stage 1 needs trials of at least 2 windows (a history and its next window); "
+            f"every trial here has {int(counts.max())} window of {est.window_size_} samples. "
+            "Use longer trials or a smaller window_size."
+        )

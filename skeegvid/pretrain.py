@@ -8,7 +8,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
-from ._params import check_pretrainer_params
+from ._params import check_pretrainer_params, check_stage1_data
 from ._prepared import PreparedTrials
 from .labels import UNLABELED, encode_partial_labels
 from .nn.heads import HEADS, head_kwargs
@@ -326,12 +326,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         re-derived, so both stages validate on the same trials.
         """
         self._check_params()
-        self._adopt_input_info(data.info, warn=False)  # the classifier warned already
-        if self.window_size_ != data.bank.shape[2]:
-            raise ValueError(
-                f"The pretrainer cuts {self.window_size_}-sample windows, but the classifier "
-                f"cut {data.bank.shape[2]}-sample windows; give both the same window_size / sfreq."
-            )
+        # The classifier warned already; its window_size and sfreq are ours (shared).
+        self._adopt_input_info(data.info, warn=False)
         return self._train(data)
 
     def _train(self, data: PreparedTrials) -> TLPPretrainer:
@@ -340,19 +336,8 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         from .nn.objectives import Stage1Criterion
 
         self.classes_, counts = data.classes, data.counts
-        if self.lambda_cls and not len(self.classes_):
-            raise ValueError(
-                f"lambda_cls={self.lambda_cls} but no trial is labelled (y is None or every "
-                f"label is the unlabelled marker {UNLABELED}): the weak label guidance needs "
-                "labels. Label some trials, or set lambda_cls=0 for pure latent prediction."
-            )
+        check_stage1_data(self, counts)
         n_outputs = len(self.classes_) or None
-        if counts.max() < 2:
-            raise ValueError(
-                f"Stage 1 needs trials of at least 2 windows (a history and its next window); "
-                f"every trial here has {int(counts.max())} window of {self.window_size_} samples. "
-                "Use longer trials or a smaller window_size."
-            )
         self._adopt_scaling(data.scaling)
         # Events of one window give no Stage 1 sample: leave them out.
         train_events = data.train_events[counts[data.train_events] >= 2]
