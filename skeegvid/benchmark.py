@@ -44,7 +44,15 @@ def __dir__():
 
 if __name__ == "__main__":  # pragma: no cover
     import sys
+    import warnings
 
     from .cli import main
+
+    warnings.warn(
+        "python -m skeegvid.benchmark is deprecated: run `skeegvid benchmark` "
+        "(or `python -m skeegvid benchmark`).",
+        DeprecationWarning,
+        stacklevel=1,
+    )
 
     raise SystemExit(main(["benchmark", *sys.argv[1:]]))
