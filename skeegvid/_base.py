@@ -10,6 +10,7 @@ import torch
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
+from ._prepared import PreparedTrials
 from ._serialization import dump_module, load_module, upgrade_state
 from .nn.data import EventCollator, EventDataset
 from .scaling import InputScaling, amplitude_level, check_amplitudes, fit_input_scaling
@@ -102,6 +103,11 @@ class ContextEstimatorMixin:
         self.sfreq_ = sfreq
         self.ch_names_ = info.ch_names  # only Epochs carry them
 
+    def _copy_input_info(self, other: ContextEstimatorMixin) -> None:
+        """Take ``other``'s fitted input shape (channels, window, sampling rate, names)."""
+        for name in ("n_chans_", "window_size_", "sfreq_", "ch_names_"):
+            setattr(self, name, getattr(other, name))
+
     def _validate_predict_input(self, X):
         check_is_fitted(self, "module_")
         X, _ = check_trials(
@@ -114,7 +120,7 @@ class ContextEstimatorMixin:
         return X
 
     # -- splits and datasets ---------------------------------------------------
-    def _split_events(self, n_events: int, stratify=None):
+    def _split_events(self, n_events: int, stratify, random_state):
         """Training and validation events, stratified by the encoded labels.
 
         With partial labels (``-1`` = unlabelled) only the labelled events are
@@ -123,13 +129,40 @@ class ContextEstimatorMixin:
         never depends on them.
         """
         if stratify is None or np.all(stratify < 0):
-            return event_train_val_split(n_events, self.val_ratio, self.random_state)
+            return event_train_val_split(n_events, self.val_ratio, random_state)
         labeled = np.flatnonzero(stratify >= 0)
         train, val = event_train_val_split(
-            len(labeled), self.val_ratio, self.random_state, stratify=stratify[labeled]
+            len(labeled), self.val_ratio, random_state, stratify=stratify[labeled]
         )
         unlabeled = np.flatnonzero(stratify < 0)
         return np.sort(np.concatenate([labeled[train], unlabeled])), labeled[val]
+
+    def _prepare(self, X, info, classes, y_enc, random_state) -> PreparedTrials:
+        """Cut validated trials, split them, fit the input scaling: once per fit.
+
+        ``random_state`` seeds the split and is kept as the seed of the
+        networks (see :class:`~skeegvid._prepared.PreparedTrials`).
+        """
+        raw, counts = to_windows(X, self.window_size_)
+        train_events, val_events = self._split_events(len(counts), y_enc, random_state)
+        rows = event_rows(counts, self._scaling_events(train_events, y_enc))
+        scaling = fit_input_scaling(raw[rows], self.scaling)
+        if scaling is None:
+            n_chans = raw.shape[1]
+            scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
+        bank = scaling.apply(raw)
+        return PreparedTrials(
+            bank=bank,
+            counts=counts,
+            y_enc=y_enc,
+            classes=classes,
+            train_events=train_events,
+            val_events=val_events,
+            scaling=scaling,
+            input_level=amplitude_level(bank, rows),
+            info=info,
+            seed=random_state,
+        )
 
     @staticmethod
     def _scaling_events(train_events: np.ndarray, y_enc: np.ndarray) -> np.ndarray:
@@ -190,7 +223,7 @@ class ContextEstimatorMixin:
             lr=self.lr,
             optimizer__weight_decay=self.weight_decay,
             # One fused kernel per step instead of a loop over parameters: the
-            # same update rule, measured 13 % faster per Stage 1 step on CPU.
+            # same update rule, fewer kernel launches.
             **({"optimizer__fused": True} if _has_fused_adamw(self.device) else {}),
             batch_size=self._events_per_batch(batch_counts),
             max_epochs=self.max_epochs,
@@ -241,21 +274,11 @@ class ContextEstimatorMixin:
             module.train(was_training)
         return {key: torch.cat(vals).numpy() for key, vals in outputs.items()}
 
-    def _fit_input_scaling(self, bank: np.ndarray, counts: np.ndarray, events) -> np.ndarray:
-        """Measure the input scaling on the windows of ``events``; return ``bank`` scaled.
-
-        Only training events are passed, never the validation events split off
-        for early stopping.
-        """
-        rows = event_rows(counts, events)
-        scaling = fit_input_scaling(bank[rows], self.scaling)
-        if scaling is None:
-            n_chans = bank.shape[1]
-            scaling = InputScaling(center=np.zeros(n_chans), scale=np.ones(n_chans))
-        self.input_center_, self.input_scale_ = scaling.center, scaling.scale
-        bank = self._scale(bank)
-        self.input_level_ = amplitude_level(bank, rows)  # what predict compares with
-        return bank
+    def _adopt_scaling(self, data: PreparedTrials) -> None:
+        """Keep the input scaling that :meth:`_prepare` fitted (applied at predict time)
+        and the training windows' amplitude level (what predict compares with)."""
+        self.input_center_, self.input_scale_ = data.scaling.center, data.scaling.scale
+        self.input_level_ = data.input_level
 
     def _scale(self, bank: np.ndarray) -> np.ndarray:
         return InputScaling(center=self.input_center_, scale=self.input_scale_).apply(bank)

@@ -46,7 +46,9 @@ def _plain(value):
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return type(value)(_plain(v) for v in value)
+        # plain list / tuple, never the subclass (a skorch History is a list): the
+        # file is read with torch.load(weights_only=True), which knows no other class
+        return (list if isinstance(value, list) else tuple)(_plain(v) for v in value)
     raise TypeError(type(value).__name__)
 
 

@@ -238,7 +238,7 @@ class EpochTable(PrintLog):
         **kwargs
             skorch's callback arguments (unused).
         """
-        self.history_ = net.history
+        self._history = net.history  # private: not training state, never checkpointed
         self.colour_ = _use_colour(sys.stdout)
         super().on_epoch_end(net, **kwargs)
 
@@ -247,7 +247,7 @@ class EpochTable(PrintLog):
             return bool(row[f"{key}_best"])
         if key in ("epoch", "dur") or not isinstance(row.get(key), int | float):
             return False
-        values = [r[key] for r in self.history_ if isinstance(r.get(key), int | float)]
+        values = [r[key] for r in self._history if isinstance(r.get(key), int | float)]
         best = max(values) if key.endswith("acc") else min(values)
         return row[key] == best
 
