@@ -93,8 +93,9 @@ class ContextEstimatorMixin:
             and self.sfreq is not None
             and not np.isclose(info.sfreq, self.sfreq)
         ):
+            source = "The braindecode dataset has" if info.container == "dataset" else "Epochs have"
             raise ValueError(
-                f"Epochs have sfreq={info.sfreq} Hz but the estimator was given sfreq={self.sfreq}."
+                f"{source} sfreq={info.sfreq} Hz but the estimator was given sfreq={self.sfreq}."
             )
         self.window_size_ = self._resolve_window_size(sfreq, warn=warn)
         self.n_chans_ = info.n_chans

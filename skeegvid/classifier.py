@@ -10,6 +10,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded, warn_user
+from .braindecode_data import labels_from_dataset
 from .decisions import DECISIONS, WindowDecisionMixin
 from .labels import encode_partial_labels
 from .pretrain import TLPPretrainer
@@ -220,17 +221,20 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         return bool(getattr(cls, "provides_latent", False))
 
     # -- fit ---------------------------------------------------------------------
-    def fit(self, X, y):
+    def fit(self, X, y=None):
         """Run Stage 1 (unless disabled or already fitted), then Stage 2.
 
         Parameters
         ----------
-        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
-        y : array-like of shape (n_trials,)
+        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, mne.Epochs or dataset
+            A braindecode dataset of windows gives its trials, rate and channels
+            (see :mod:`skeegvid.braindecode_data`).
+        y : array-like of shape (n_trials,), optional
             Labels of any type; at least two classes. ``-1`` (``None`` in an
             object array, see :mod:`skeegvid.labels`) marks an unlabelled
             trial: Stage 1 learns from it (latent terms only), Stage 2, the
-            validation split and the input scaling never see it.
+            validation split and the input scaling never see it. Required,
+            except with a braindecode dataset, whose targets are the default.
 
         Returns
         -------
@@ -242,6 +246,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         if self.decision not in DECISIONS:
             raise ValueError(f"decision must be one of {DECISIONS}, got {self.decision!r}.")
         check_scaling(self.scaling)
+        y = labels_from_dataset(X, y, estimator=type(self).__name__)
         X, info = self._validate_fit_input(X)
         self.classes_, y_enc = encode_partial_labels(y, len(X), min_classes=2)
         self._check_grid()

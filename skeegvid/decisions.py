@@ -14,6 +14,7 @@ import numpy as np
 from scipy.special import log_softmax, softmax
 from sklearn.metrics import top_k_accuracy_score
 
+from .braindecode_data import true_labels
 from .windows import trial_index
 
 __all__ = ["DECISIONS", "WindowDecisionMixin", "aggregate_windows"]
@@ -205,7 +206,7 @@ class WindowDecisionMixin:
             )
         return np.searchsorted(self.classes_, y)
 
-    def score(self, X, y, sample_weight=None) -> float:
+    def score(self, X, y=None, sample_weight=None) -> float:
         """Trial accuracy over the labelled trials.
 
         Trials marked unlabelled (``-1``, see :mod:`skeegvid.labels`) are left
@@ -216,8 +217,9 @@ class WindowDecisionMixin:
         ----------
         X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
             Trials, as in ``fit``.
-        y : array-like of shape (n_trials,)
-            True labels; ``-1`` (or ``None``) marks a trial left out.
+        y : array-like of shape (n_trials,), optional
+            True labels; ``-1`` (or ``None``) marks a trial left out. Required,
+            except with a braindecode dataset, whose targets are the default.
         sample_weight : array-like of shape (n_trials,), optional
             Weights of the trials.
 
@@ -227,6 +229,7 @@ class WindowDecisionMixin:
         """
         from .labels import unlabeled_mask
 
+        y = true_labels(X, y, estimator=type(self).__name__)
         pred = self._trial_scores(X).argmax(1)
         y = np.asarray(y)
         if len(y) != len(pred):
@@ -239,15 +242,16 @@ class WindowDecisionMixin:
         weights = None if sample_weight is None else np.asarray(sample_weight)[keep]
         return float(np.average(pred[keep] == true, weights=weights))
 
-    def score_windows(self, X, y) -> float:
+    def score_windows(self, X, y=None) -> float:
         """Window accuracy (each window carries its trial's label).
 
         Parameters
         ----------
         X : array of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
             Trials, as in ``fit``.
-        y : array-like of shape (n_trials,)
-            True labels. Each window carries its trial's label.
+        y : array-like of shape (n_trials,), optional
+            True labels (a braindecode dataset's targets by default). Each window
+            carries its trial's label.
 
         Returns
         -------
@@ -255,13 +259,14 @@ class WindowDecisionMixin:
         """
         return self.top_k_score(X, y, k=1, level="window")
 
-    def top_k_score(self, X, y, k: int = 5, level: str = "window") -> float:
+    def top_k_score(self, X, y=None, k: int = 5, level: str = "window") -> float:
         """Top-k accuracy at window or trial level (Top-1/Top-5 for 48 cells).
 
         Parameters
         ----------
         X : trials
-        y : array-like of shape (n_trials,)
+        y : array-like of shape (n_trials,), optional
+            A braindecode dataset's targets by default.
         k : int, default=5
             Clipped to the number of classes.
         level : {"window", "trial"}, default="window"
@@ -270,6 +275,7 @@ class WindowDecisionMixin:
         -------
         float
         """
+        y = true_labels(X, y, estimator=type(self).__name__)
         if level == "window":
             scores, counts = self._window_scores(X)
             true = np.repeat(self._encode_true(y, len(counts)), counts)

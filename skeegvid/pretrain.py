@@ -9,6 +9,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ContextEstimatorMixin, seeded
 from ._params import check_pretrainer_params
+from .braindecode_data import labels_from_dataset
 from .labels import UNLABELED, encode_partial_labels
 from .nn.heads import HEADS, head_kwargs
 from .nn.objectives import STAGE1_TERMS, UNLABELED_TERMS
@@ -297,10 +298,11 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
-            Trials; each is one event. Lists hold variable-length trials.
+        X : ndarray (n_trials, n_chans, n_times), list of 2-D arrays, mne.Epochs or dataset
+            Trials; each is one event. Lists hold variable-length trials (a braindecode
+            dataset: see :mod:`skeegvid.braindecode_data`).
         y : array-like of shape (n_trials,), optional
-            Labels of any type (encoded internally). ``-1`` (``None`` in an
+            Labels of any type (default: a braindecode dataset's targets). ``-1`` (``None`` in an
             object array, see :mod:`skeegvid.labels`) marks an unlabelled
             trial: it feeds the latent terms only, never the validation split
             or the input scaling. Some labels are needed unless ``lambda_cls == 0``.
@@ -310,6 +312,7 @@ class TLPPretrainer(ContextEstimatorMixin, TransformerMixin, BaseEstimator):
         self : TLPPretrainer
         """
         self._check_params()
+        y = labels_from_dataset(X, y, required=bool(self.lambda_cls), estimator=type(self).__name__)
         X, info = self._validate_fit_input(X)
         bank, counts = to_windows(X, self.window_size_)
         return self._fit_windows(bank, counts, y)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import DTypeLike
 
+from .braindecode_data import is_braindecode_dataset, trials_from_dataset
 from .windows import to_windows  # noqa: F401  (re-exported: its old home)
 
 __all__ = [
@@ -41,10 +42,12 @@ class TrialInfo:
         Channel names of an :class:`mne.Epochs` input; None otherwise.
     n_times : list of int
         Number of samples of each trial.
-    container : {"array", "list", "object", "epochs"}
+    container : {"array", "list", "object", "epochs", "dataset"}
         What the trials came in: a numeric array, a list (or tuple) of trials, a 1-D
-        object array of trials (only accepted with ``keep_container=True``) or an
-        :class:`mne.Epochs`.
+        object array of trials (only accepted with ``keep_container=True``), an
+        :class:`mne.Epochs` or a braindecode dataset (its trials rebuilt by
+        :func:`skeegvid.braindecode_data.trials_from_dataset`, which also gives
+        ``sfreq`` and ``ch_names``).
     epochs : mne.Epochs or None
         The input Epochs when ``keep_container=True``, so that the caller can give
         Epochs back (same info, events and metadata); None otherwise.
@@ -169,6 +172,9 @@ def check_trials(
         container = "epochs"
         epochs = X if keep_container else None
         X, sfreq, ch_names = _epochs_to_array(X)
+    elif is_braindecode_dataset(X):  # trials rebuilt from its windows, rate and channels
+        container = "dataset"
+        X, _, sfreq, ch_names = trials_from_dataset(X)
     elif isinstance(X, (list, tuple)):
         container = "list"
     elif keep_container and isinstance(X, np.ndarray) and X.dtype == object:
@@ -179,7 +185,7 @@ def check_trials(
             )
         container = "object"
     out: list[np.ndarray] | np.ndarray
-    if container in ("list", "object"):
+    if container in ("list", "object") or isinstance(X, list):
         if len(X) == 0:
             raise ValueError(f"{prefix}X is empty: got 0 trials.")
         trials = [_as_float_trial(x, i, **cast) for i, x in enumerate(X)]
@@ -250,15 +256,16 @@ def check_trials(
         raise ValueError(
             f"{prefix}X has {n_chans} channels, but the estimator was fitted on {expected_chans}."
         )
+    source = "The braindecode dataset has" if container == "dataset" else "Epochs have"
     if expected_sfreq is not None and sfreq is not None and not np.isclose(sfreq, expected_sfreq):
         raise ValueError(
-            f"{prefix}Epochs have sfreq={sfreq} Hz, but the estimator was fitted at "
+            f"{prefix}{source} sfreq={sfreq} Hz, but the estimator was fitted at "
             f"{expected_sfreq} Hz."
         )
     if expected_ch_names is not None and ch_names is not None:
         if list(ch_names) != list(expected_ch_names):
             raise ValueError(
-                f"{prefix}Epochs have channels {list(ch_names)}, but the estimator was fitted "
+                f"{prefix}{source} channels {list(ch_names)}, but the estimator was fitted "
                 f"on {list(expected_ch_names)}."
             )
     info = TrialInfo(

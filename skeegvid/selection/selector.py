@@ -28,6 +28,10 @@ __all__ = ["CandidateSelector"]
 
 
 def _num_samples(X) -> int:
+    from ..braindecode_data import n_trials
+
+    if (count := n_trials(X)) is not None:  # a braindecode dataset: trials, not windows
+        return count
     if hasattr(X, "shape") and len(getattr(X, "shape", ())) > 0:
         return int(X.shape[0])
     try:
