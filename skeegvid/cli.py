@@ -7,6 +7,7 @@ import json
 import sys
 
 from ._version import __version__
+from .moabb_cli import add_moabb_pipelines_parser
 
 __all__ = ["add_benchmark_parser", "build_parser", "main", "run_benchmark_cli"]
 
@@ -371,6 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .online.cli import add_online_parser
 
     add_online_parser(subparsers)
+    add_moabb_pipelines_parser(subparsers)
     return parser
 
 
