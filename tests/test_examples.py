@@ -65,6 +65,16 @@ CASES = {
         "chance              12.5%",
         "Reading: above chance by",
     ],
+    "getting_started/plot_braindecode_dataset.py": [
+        "predictions: 20 (one per trial)",
+        "same probabilities as the equivalent arrays: True",
+        "TLPPretrainer.transform(ds_test): (20, 96)",
+        "FakeDataset: 60 windows -> 20 trial predictions (20 trials)",
+    ],
+    "evaluation/plot_moabb_benchmark_2b.py": [
+        "No data folder found",
+        "BCI IV-2b is not on this machine: nothing to run, stopping.",
+    ],
     "deployment/plot_save_load_resume.py": [
         "loaded model gives identical probabilities: True",
         "resumed from epoch 1, 3 epochs in all",
