@@ -271,3 +271,18 @@ def test_scores_on_arrays_still_need_y():
         clf.score(X)
     with pytest.raises(ValueError, match="y is required"):
         clf.score_windows(X)
+
+
+def test_a_pipeline_takes_a_dataset_with_its_targets_passed():
+    from skeegvid import make_pipeline, make_preprocessing
+    from skeegvid.braindecode_data import dataset_targets
+
+    X, y = _planted(n=8)
+    ds = _from_X_y(X, y)
+    # The preprocessing hands arrays on: the estimator needs sfreq= (as after Epochs).
+    pipe = make_pipeline(
+        make_preprocessing(SFREQ), EEGVIDClassifier("EEGNetv4", sfreq=SFREQ, **FAST)
+    )
+    pipe.fit(ds, dataset_targets(ds))
+    assert pipe.predict(ds).shape == (8,)
+    assert pipe.predict_windows(ds).shape == (8 * 4,)
