@@ -24,6 +24,12 @@ Without the files it says where it looked and stops.
 CPU: a smoke-size run of the protocol, not a result; the published MOABB
 numbers (within-session, all nine subjects: TS+LR 80.1, EEGNet 69.5 ROC-AUC)
 come from far larger runs.
+
+Measured at the default size (104 s of CPU, 13 min wall on 2 busy cores),
+ROC-AUC over the two folds: TS+LR 0.811, EEG-VID 0.798, TLP-EEGNet 0.533,
+TLP-EEGNet-grid 0.513, EEGNet 0.504 (chance 0.5): at 5 epochs the EEGNet
+pipelines are under-trained. The table is in
+``benchmarks/results/moabb_benchmark_2b.md``.
 """
 
 # %%
