@@ -2,9 +2,9 @@
 
 The folder :func:`pipelines_folder` (``skeegvid/moabb_pipelines/``, shipped
 with the package) holds pipeline files in MOABB's format: ``.py`` files that
-define ``PIPELINE = {"name", "paradigms", "pipeline"[, "param_grid"]}`` and
-``.yml`` files (``name``, ``paradigms``, ``pipeline`` steps as ``from`` /
-``name`` / ``parameters``). Run them all with::
+define ``PIPELINE = {"name", "paradigms", "pipeline"[, "param_grid"]}`` (not
+``.yml``, which MOABB opens under a lock file written beside it: that fails in
+a read-only install). Run them all with::
 
     import moabb
     from skeegvid.moabb_benchmark import pipelines_folder

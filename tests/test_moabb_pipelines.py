@@ -84,6 +84,8 @@ def test_moabb_benchmark_runs_every_shipped_pipeline(tmp_path, monkeypatch):
     )
     names = {c["name"] for c in _shipped()}
     assert set(results["pipeline"]) == names
+    # MOABB locks .yml files with a file beside them: none may land in the package.
+    assert not list(pipelines_folder().glob("*.lock"))
     assert results.groupby("pipeline").size().to_dict() == {name: 2 for name in names}
     assert results["score"].between(0, 1).all()
 
