@@ -74,7 +74,7 @@ def test_moabb_benchmark_runs_every_shipped_pipeline(tmp_path, monkeypatch):
     results = moabb.benchmark(
         pipelines=str(pipelines_folder()),
         evaluations=["CrossSession"],
-        paradigms=["LeftRightImagery"],
+        paradigms=["LeftRightImagery", "MotorImagery"],
         include_datasets=[fake],
         results=str(tmp_path / "results"),
         output=str(tmp_path / "output"),
@@ -86,7 +86,9 @@ def test_moabb_benchmark_runs_every_shipped_pipeline(tmp_path, monkeypatch):
     assert set(results["pipeline"]) == names
     # MOABB locks .yml files with a file beside them: none may land in the package.
     assert not list(pipelines_folder().glob("*.lock"))
-    assert results.groupby("pipeline").size().to_dict() == {name: 2 for name in names}
+    rows = results.groupby(["paradigm", "pipeline"]).size()
+    expected = {(p, n): 2 for p in ("LeftRightImagery", "MotorImagery") for n in names}
+    assert rows.to_dict() == expected  # two held-out sessions each
     assert results["score"].between(0, 1).all()
 
 
