@@ -7,6 +7,7 @@ import json
 import sys
 
 from ._version import __version__
+from .moabb_cli import add_moabb_pipelines_parser
 
 __all__ = ["add_benchmark_parser", "build_parser", "main", "run_benchmark_cli"]
 
@@ -378,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_online_parser(subparsers)
     __import__("skeegvid.cli_model").cli_model.add_model_parsers(subparsers)  # fit, predict
+    add_moabb_pipelines_parser(subparsers)
     return parser
 
 
