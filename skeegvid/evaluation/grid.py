@@ -1,20 +1,46 @@
-"""The benchmark's model grid: networks, anchors, budgets, arms, and one run's estimator.
+"""The benchmark's model grid: networks, anchors, budgets, arms, runs, and one run's estimator.
 
-:func:`make_estimator` builds the Pipeline of one benchmark run (see
-:mod:`~skeegvid.evaluation.runner` for the budgets and arms); the runner
-loops over the grid.
+:func:`plan_runs` lists the grid's runs (each a :class:`Run`, one fit);
+:func:`make_estimator` builds the Pipeline of one run. The runner
+(:mod:`~skeegvid.evaluation.runner`) executes them.
+
+Budgets (:data:`BUDGETS`; the paper's policy is ``"paper"``):
+
+=========  ==========  ========  ===========  =============  =====================
+budget     max_epochs  patience  lr S1 / S2   default seeds  meant for
+=========  ==========  ========  ===========  =============  =====================
+quick      30          10        3e-4 / 1e-4  0, 1, 2        a 2-core CPU, a first look
+cpu        150         10        1e-3 / 1e-3  0 .. 4         a 2-core CPU, converged
+paper      10,000      100       3e-4 / 1e-4  0 .. 4         the study's policy, on a GPU
+=========  ==========  ========  ===========  =============  =====================
+
+No budget uses a learning-rate schedule (in either stage or arm). Arms
+(:class:`Arm`): plain (``"no"``), Stage 1 then Stage 2 (``"yes"``), the
+compute-matched plain run (``"matched"``) and an anchor's only arm
+(``"n/a"``). The compute-matched run trains the plain network for the
+paired Stage 1 run's two stages' epochs together. Under ``quick`` and
+``cpu`` it runs every one of those epochs (no early stopping) and restores
+its best validation epoch: the committed ``cpu`` results mean that. Under
+``paper`` it keeps the budget's patience (100), as the Stage 1 run's stages
+do, so it is like-for-like; where its own early stop comes first, the row's
+``early_stopped`` column says so.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from enum import StrEnum
 from itertools import product
+from pathlib import Path
+from typing import NamedTuple
 
-from .results import FULL, NA, OBJECTIVES, _fmt_lambda
+from .results import FULL, NA, OBJECTIVES, fmt_lambda
 
 __all__ = [
     "ANCHORS",
     "ARMS",
+    "Arm",
+    "Run",
     "BUDGETS",
     "DEFAULT_MODELS",
     "NETWORKS",
@@ -35,50 +61,139 @@ NETWORKS = {
 ANCHORS = ("tsrl", "csp", "tsrl-win", "csp-win")
 DEFAULT_MODELS = (*NETWORKS, *ANCHORS)
 
-#: Training caps per budget.
+#: Training caps per budget; ``matched_patience``: the compute-matched arm keeps the
+#: budget's patience (True) or runs all its epochs (False: the committed quick/cpu rows).
 BUDGETS = {
-    "quick": {"max_epochs": 30, "patience": 10, "seeds": (0, 1, 2), "lr": (3e-4, 1e-4)},
-    "cpu": {"max_epochs": 150, "patience": 10, "seeds": (0, 1, 2, 3, 4), "lr": (1e-3, 1e-3)},
-    "paper": {"max_epochs": 10_000, "patience": 100, "seeds": (0, 1, 2, 3, 4), "lr": (3e-4, 1e-4)},
+    "quick": {
+        "max_epochs": 30,
+        "patience": 10,
+        "seeds": (0, 1, 2),
+        "lr": (3e-4, 1e-4),
+        "matched_patience": False,
+    },
+    "cpu": {
+        "max_epochs": 150,
+        "patience": 10,
+        "seeds": (0, 1, 2, 3, 4),
+        "lr": (1e-3, 1e-3),
+        "matched_patience": False,
+    },
+    "paper": {
+        "max_epochs": 10_000,
+        "patience": 100,
+        "seeds": (0, 1, 2, 3, 4),
+        "lr": (3e-4, 1e-4),
+        "matched_patience": True,
+    },
 }
+
+
+class Arm(StrEnum):
+    """A run's arm, as the ``pretrain`` column writes it."""
+
+    PLAIN = "no"
+    TLP = "yes"
+    MATCHED = "matched"
+    ANCHOR = "n/a"
+
+
 #: Values of ``run_benchmark(pretrain=...)`` -> the arms run.
 ARMS = {
-    "both": ("no", "yes"),
-    "yes": ("yes",),
-    "no": ("no",),
-    "matched": ("matched",),
-    "all": ("no", "yes", "matched"),
+    "both": (Arm.PLAIN, Arm.TLP),
+    "yes": (Arm.TLP,),
+    "no": (Arm.PLAIN,),
+    "matched": (Arm.MATCHED,),
+    "all": (Arm.PLAIN, Arm.TLP, Arm.MATCHED),
 }
+
+
+class Run(NamedTuple):
+    """One run of the grid: one fit (one seed, one fold) of one arm's configuration.
+
+    ``lambda_cls``, ``predictor`` and ``objective`` are :data:`~skeegvid.evaluation.results.NA`
+    (``"-"``) where the arm has no Stage 1; ``fold`` is ``"all"`` (pooled) or a subject.
+    """
+
+    model: str
+    arm: Arm
+    seed: int
+    lambda_cls: str
+    predictor: str
+    objective: str
+    stage1_data: str
+    label_fraction: str
+    fold: object
+
+    def key(self, dataset: str, protocol: str, budget: str) -> tuple[str, ...]:
+        """The run's :data:`~skeegvid.evaluation.results.KEY`, as strings (as the file reads)."""
+        return (
+            dataset,
+            protocol,
+            self.model,
+            str(self.arm.value),
+            str(self.seed),
+            self.lambda_cls,
+            self.predictor,
+            self.objective,
+            self.stage1_data,
+            self.label_fraction,
+            str(self.fold),
+            budget,
+        )
+
+    def paired_tlp(self, lambda_cls: str, predictor: str, objective: str) -> Run:
+        """The Stage 1 run whose epochs a compute-matched run trains for (same seed and fold)."""
+        return self._replace(
+            arm=Arm.TLP,
+            lambda_cls=lambda_cls,
+            predictor=predictor,
+            objective=objective,
+            stage1_data="train",
+        )
+
+    def label(self) -> str:
+        """A short description for the log."""
+        return (
+            f"{self.model} pretrain={self.arm.value}"
+            + (
+                f" lambda_cls={self.lambda_cls} predictor={self.predictor} "
+                f"objective={self.objective}"
+                if self.arm is Arm.TLP
+                else ""
+            )
+            + (f" stage1_data={self.stage1_data}" if self.stage1_data != "train" else "")
+            + (f" label_fraction={self.label_fraction}" if self.label_fraction != "1" else "")
+            + f" seed={self.seed}"
+            + ("" if self.fold == "all" else f" subject={self.fold}")
+        )
 
 
 # -- runs --------------------------------------------------------------------------------
 def plan_runs(
     models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds
 ) -> Iterator[tuple]:
-    """The grid's runs in the order they run.
+    """The grid's runs in the order they start.
 
     Per seed, model, fold and label fraction: the plain run, its Stage 1
-    variants, then the compute-matched plain run (which reads the first Stage 1
-    variant's epochs from the results file, so it must come after it).
+    variants, then the compute-matched plain run (which trains for the first
+    Stage 1 variant's epochs, so it waits for that run's result).
 
     Yields
     ------
-    tuple
-        ``(model, arm, seed, lambda_cls, predictor, objective, stage1_data,
-        label_fraction, fold)``; ``"-"`` (``results.NA``) fills what an arm
-        does not have, and an anchor's arm is ``"n/a"``.
+    Run
+        ``"-"`` (``results.NA``) fills what an arm does not have.
     """
     for seed, model, fold, frac in product(seeds, models, folds, fractions):
         if model in ANCHORS:
-            yield model, "n/a", seed, NA, NA, NA, "train", frac, fold
+            yield Run(model, Arm.ANCHOR, seed, NA, NA, NA, "train", frac, fold)
             continue
         for arm in ARMS[pretrain]:
-            if arm in ("no", "matched"):
+            if arm is not Arm.TLP:
                 # the plain arms have no Stage 1: one run, on the training trials
-                yield model, arm, seed, NA, NA, NA, "train", frac, fold
+                yield Run(model, arm, seed, NA, NA, NA, "train", frac, fold)
                 continue
             for lam, pred, objective, data in product(lambdas, predictors, objectives, stage1_data):
-                yield model, "yes", seed, _fmt_lambda(lam), pred, objective, data, frac, fold
+                yield Run(model, Arm.TLP, seed, fmt_lambda(lam), pred, objective, data, frac, fold)
 
 
 # -- estimators ------------------------------------------------------------------------
@@ -97,6 +212,7 @@ def make_estimator(
     max_epochs: int | None = None,
     patience: int | None = None,
     verbose: int = 0,
+    checkpoint_dir=None,
     **params,
 ):
     """The Pipeline of one benchmark run (preprocessing inside, fitted on training data).
@@ -114,7 +230,8 @@ def make_estimator(
         ``random_state`` of both stages (split, initialisation, shuffling).
     sfreq : float
         Sampling rate; windows are 1 s (``sfreq`` samples).
-    budget : {"quick", "paper"}
+    budget : {"quick", "cpu", "paper"}
+        See the module docstring.
     device : str
     lambda_cls : float
     predictor : {"rope", "lstm", "gru", "transformer"}
@@ -127,6 +244,10 @@ def make_estimator(
         Override the budget's.
     verbose : int
         skorch's epoch log.
+    checkpoint_dir : path-like, optional
+        Give each stage a :class:`~skeegvid.callbacks.TrainingCheckpoint`
+        (``<checkpoint_dir>/stage1``, ``<checkpoint_dir>/stage2``): every
+        epoch is saved, and fitting the same run again resumes it.
     **params
         Extra parameters of :class:`~skeegvid.EEGVIDClassifier` and of the
         :class:`~skeegvid.TLPPretrainer`, each given to the estimators that
@@ -176,8 +297,11 @@ def make_estimator(
     if unknown:
         raise ValueError(f"Unknown estimator parameters {unknown}.")
     stage1 = False
+    extra = list(params.pop("callbacks", None) or [])
     if pretrain:
         shared = {k: v for k, v in params.items() if k in stage1_names}
+        if extra or checkpoint_dir is not None:
+            shared["callbacks"] = extra + _checkpoints(checkpoint_dir, "stage1")
         ce_only = {"lambda_latent": 0.0, "lambda_cos": 0.0, "lambda_var": 0.0, "lambda_cov": 0.0}
         stage1_params = {
             "lambda_cls": float(lambda_cls),
@@ -189,6 +313,8 @@ def make_estimator(
         }
         stage1 = TLPPretrainer(NETWORKS[model], **stage1_params)
     stage2_params = {k: v for k, v in params.items() if k in stage2_names}
+    if extra or checkpoint_dir is not None:
+        stage2_params["callbacks"] = extra + _checkpoints(checkpoint_dir, "stage2")
     clf = EEGVIDClassifier(
         NETWORKS[model],
         pretrain=stage1,
@@ -199,6 +325,15 @@ def make_estimator(
     # the validation events that the estimator splits off inside fit (method §2).
     preprocessing = make_preprocessing(float(sfreq), standardize=False)
     return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
+
+
+def _checkpoints(folder, stage: str) -> list:
+    """``[TrainingCheckpoint(folder/stage)]``, or ``[]`` without a folder."""
+    if folder is None:
+        return []
+    from ..callbacks import TrainingCheckpoint
+
+    return [TrainingCheckpoint(Path(folder) / stage)]
 
 
 # -- arguments ---------------------------------------------------------------------------

@@ -4,25 +4,51 @@
 of :mod:`~skeegvid.evaluation.protocols`, then :data:`EXTRA_COLUMNS`); rows
 are appended as each run ends, and ``results.json`` mirrors the file. The
 runner skips a run whose :data:`KEY` is already in the file (resume); the
-report reads the same file. Each runner call also appends its arguments and
-the machine to ``<out>/invocations.jsonl``.
+report reads the same file. Each runner call also appends its arguments, the
+package versions, the thread count and the machine to
+``<out>/invocations.jsonl``; each row carries the versions and threads of the
+process that fitted it.
+
+Only one invocation writes a folder at a time (:func:`folder_lock`); each
+append is one ``write`` of whole rows, and the rewrite of a file of an older
+layout goes through a temporary file and :func:`os.replace`, so an
+interruption never leaves a half-written file. A header repeated inside the
+file (two writers of an older version) is skipped with a warning.
 """
 
 from __future__ import annotations
 
+import fcntl
+import io
 import json
 import os
 import platform
 import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .._provenance import provenance
 from .protocols import RESULT_COLUMNS
 
-__all__ = ["EXTRA_COLUMNS", "KEY", "NA", "OBJECTIVES", "fmt_fraction", "full_seeds"]
+__all__ = [
+    "EXTRA_COLUMNS",
+    "KEY",
+    "NA",
+    "OBJECTIVES",
+    "FolderLockedError",
+    "fmt_fraction",
+    "fmt_lambda",
+    "folder_lock",
+    "full_seeds",
+    "read_results",
+    "versions_text",
+]
 
 #: The columns that identify one run (a finished run is skipped on resume).
 KEY = [
@@ -49,6 +75,10 @@ EXTRA_COLUMNS = [
     "max_epochs",
     "patience",
     "device",
+    "early_stopped",
+    "threads",
+    "versions",
+    "host",
 ]
 #: Placeholder of ``lambda_cls``/``predictor``/``objective`` where they do not apply.
 NA = "-"
@@ -57,18 +87,61 @@ OBJECTIVES = ("full", "ce")
 FULL = "full"
 
 
-def _fmt_lambda(value) -> str:
-    """``lambda_cls`` as written in the file (``"0.1"``; :data:`NA` stays)."""
+#: The lock file :func:`folder_lock` holds in an output folder.
+LOCK_FILE = ".skeegvid-lock"
+
+
+def fmt_lambda(value) -> str:
+    """Return ``lambda_cls`` as written in the file (``"0.1"``; :data:`NA` stays).
+
+    Parameters
+    ----------
+    value : float, str or None
+
+    Returns
+    -------
+    str
+    """
     return NA if value is None or value == NA else f"{float(value):g}"
 
 
-def _read_results(path: Path) -> pd.DataFrame:
-    """Every row of a results file (an empty frame with the columns if there is none)."""
+def _csv_text(path: Path) -> str:
+    """The file's text without the header lines repeated inside it (warned about)."""
+    text = path.read_text()
+    header, sep, body = text.partition("\n")
+    if not sep or f"\n{header}\n" not in f"\n{body}\n":
+        return text
+    lines = body.split("\n")
+    kept = [line for line in lines if line != header]
+    warnings.warn(
+        f"{path} repeats its header {len(lines) - len(kept)} time(s) (two writers at once, "
+        "before the folder lock); the repeated header lines are skipped.",
+        UserWarning,
+        stacklevel=3,
+    )
+    return header + "\n" + "\n".join(kept)
+
+
+def read_results(path: Path) -> pd.DataFrame:
+    """Return every row of a results file, its optional columns filled and typed.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``results.csv``.
+
+    Returns
+    -------
+    DataFrame
+        An empty frame with the columns if there is no file; a run written
+        twice counts once.
+    """
+    path = Path(path)
     if not path.is_file() or path.stat().st_size == 0:
         return pd.DataFrame(columns=[*RESULT_COLUMNS, *EXTRA_COLUMNS])
     # keep_default_na=False: "n/a" (the anchors' pretrain label) must stay a string.
     frame = pd.read_csv(
-        path,
+        io.StringIO(_csv_text(path)),
         dtype={
             "subject": str,
             "fold": str,
@@ -78,6 +151,8 @@ def _read_results(path: Path) -> pd.DataFrame:
             "objective": str,
             "stage1_data": str,
             "budget": str,
+            "versions": str,
+            "host": str,
         },
         keep_default_na=False,
         na_values=[""],
@@ -105,6 +180,10 @@ def _read_results(path: Path) -> pd.DataFrame:
     # (Files of older layouts may lack some key columns: compare on those present.)
     subset = [c for c in (*KEY, "subject") if c in frame]
     return frame.drop_duplicates(subset=subset, keep="first", ignore_index=True)
+
+
+_fmt_lambda = fmt_lambda  # the names other modules imported before they were public
+_read_results = read_results
 
 
 def fmt_fraction(value) -> str:
@@ -135,9 +214,11 @@ def _keys(frame: pd.DataFrame) -> list[tuple[str, ...]]:
 def _append(path: Path, rows: pd.DataFrame) -> int:
     """Append ``rows`` to the CSV (header only for a new file) and rewrite its JSON mirror.
 
-    Rows of a run already in the file are dropped, not appended: two
-    invocations on the same ``out`` folder may both plan a run before either
-    writes it, and the second result must not count twice.
+    Rows of a run already in the file are dropped, not appended: the second
+    result of a run must not count twice. The rows go in one ``write`` of an
+    ``O_APPEND`` file; a file of an older layout is rewritten whole through a
+    temporary file in the same folder and :func:`os.replace`, so a kill at
+    any moment leaves the old file or the new one, never a truncated one.
 
     Returns
     -------
@@ -146,10 +227,10 @@ def _append(path: Path, rows: pd.DataFrame) -> int:
     """
     columns = [*RESULT_COLUMNS, *EXTRA_COLUMNS]
     rows = rows.reindex(columns=columns)
-    existing = _read_results(path).reindex(columns=columns)  # older layouts: NaN keys
+    existing = read_results(path).reindex(columns=columns)  # older layouts: NaN keys
     done = _done_keys(existing)
     if done:
-        # compared as _read_results would read them back (label_fraction 1.0 -> "1")
+        # compared as read_results would read them back (label_fraction 1.0 -> "1")
         as_read = rows.assign(label_fraction=[fmt_fraction(v) for v in rows["label_fraction"]])
         rows = rows[[key not in done for key in _keys(as_read)]]
     if rows.empty:
@@ -158,41 +239,107 @@ def _append(path: Path, rows: pd.DataFrame) -> int:
     new = not path.is_file() or path.stat().st_size == 0
     if not new and pd.read_csv(path, nrows=0).columns.tolist() != columns:
         # a file of an older layout: rewrite it whole in the current columns
-        rows = pd.concat([existing, rows])
-        rows.to_csv(path, index=False)
+        _replace_text(path, pd.concat([existing, rows]).to_csv(index=False))
     else:
-        rows.to_csv(path, mode="a", header=new, index=False)
-    everything = _read_results(path)
-    everything.to_json(path.with_suffix(".json"), orient="records", indent=1)
+        data = rows.to_csv(index=False, header=new).encode()
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            written = os.write(fd, data)
+            while written < len(data):  # a regular file takes it at once; just in case
+                written += os.write(fd, data[written:])
+        finally:
+            os.close(fd)
+    _replace_text(path.with_suffix(".json"), read_results(path).to_json(orient="records", indent=1))
     return n_new
 
 
-def _machine() -> dict:
-    """Host, platform, CPU and torch/CUDA versions, recorded with each invocation."""
-    info = {
-        "host": platform.node(),
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        "processor": platform.processor() or platform.machine(),
-    }
+def _replace_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        import torch
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)  # atomic on one file system
+    finally:
+        tmp.unlink(missing_ok=True)
 
-        info["torch"] = torch.__version__
-        info["cuda"] = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
-    except Exception:  # pragma: no cover - torch always installed here
-        pass
-    return info
+
+class FolderLockedError(RuntimeError):
+    """Another invocation holds an output folder's lock."""
+
+
+@contextmanager
+def folder_lock(folder: Path) -> Iterator[Path]:
+    """Hold the output folder's lock file for the life of the block.
+
+    Parameters
+    ----------
+    folder : path-like
+        The output folder (created).
+
+    Yields
+    ------
+    Path
+        The lock file.
+
+    Raises
+    ------
+    FolderLockedError
+        If another process (or another block) holds it; the message names it.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / LOCK_FILE
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise FolderLockedError(
+            f"{folder} is in use by another skeegvid benchmark ({holder}): only one invocation "
+            "writes a folder at a time. Wait for it to end, or give another --out; use "
+            "--n-jobs to run more fits at once."
+        ) from None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {platform.node()} since {datetime.now():%Y-%m-%d %H:%M}")
+        fh.flush()
+        yield path
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def versions_text(versions: dict) -> str:
+    """``{"torch": "2.9.1", ...}`` -> ``"torch=2.9.1;..."`` (the ``versions`` column).
+
+    Parameters
+    ----------
+    versions : dict
+        From :func:`skeegvid._provenance.package_versions`.
+
+    Returns
+    -------
+    str
+    """
+    return ";".join(f"{name}={version}" for name, version in versions.items())
 
 
 def _log_invocation(path: Path, fields: dict) -> None:
-    """Append one JSON line: the time, ``sys.argv``, ``fields`` and :func:`_machine`."""
+    """Append one JSON line: the time, ``sys.argv``, ``fields``, versions, threads, machine."""
+    prov = provenance()
     record = {
         "time": datetime.now(UTC).isoformat(timespec="seconds"),
         "argv": sys.argv,
         **fields,
-        "machine": _machine(),
+        "versions": prov["versions"],
+        "threads": prov["threads"],
+        "machine": prov["machine"],
     }
     with open(path, "a") as fh:
         fh.write(json.dumps(record) + "\n")

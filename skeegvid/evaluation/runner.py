@@ -9,7 +9,18 @@ the file is skipped, so an interrupted benchmark resumes where it stopped.
 Run key: ``(dataset, protocol, model, pretrain, seed, lambda_cls, predictor,
 objective, stage1_data, label_fraction, fold, budget)``; ``fold`` is ``"all"``
 for the pooled protocol and the subject (the held-out one for LOSO)
-otherwise, so within-subject and LOSO resume per subject.
+otherwise, so within-subject and LOSO resume per subject. Each run is one
+fit (:class:`~skeegvid.evaluation.grid.Run`).
+
+Execution (:mod:`~skeegvid.evaluation.execution`): one fit at a time in this
+process, ``n_jobs`` worker processes, or a ``dask.distributed`` cluster
+(``scheduler``). Only this process (the driver) writes ``results.csv`` and
+``invocations.jsonl``, and it holds the output folder's lock while it runs.
+A fit that raises, or whose worker dies, is reported (``errors.log``) and
+the grid goes on; the next call runs it again. Each network fit checkpoints
+every epoch of both stages under ``<out>/checkpoints/`` and a new call
+resumes an interrupted fit from its last epoch, with the result of an
+uninterrupted fit; the checkpoint is deleted once the run's rows are written.
 
 Unlabelled EEG (:mod:`~skeegvid.evaluation.semisupervised`): ``stage1_data``
 ``"train+test"`` adds Stage 1 runs whose fit also sees the test trials' EEG
@@ -19,29 +30,21 @@ training trials, for every arm (a plain network then trains on the labelled
 part only). Rows keep both in their own columns: the study's setting is
 ``stage1_data="train"``, ``label_fraction=1``.
 
-Arms (``pretrain``): ``"no"`` is the plain backbone (supervised only);
-``"yes"`` runs Stage 1 then Stage 2; ``"matched"`` is the compute-matched
-plain baseline, the plain backbone trained for as many epochs as the paired
-Stage 1 run's two stages together (same seed and fold; it runs after it and
-reads its epochs from the results file), with the best validation epoch
-restored, so that a Stage 1 gain cannot be just more training.
+Arms (``pretrain``, :class:`~skeegvid.evaluation.grid.Arm`): ``"no"`` is the
+plain backbone (supervised only); ``"yes"`` runs Stage 1 then Stage 2;
+``"matched"`` is the compute-matched plain baseline, the plain backbone
+trained for as many epochs as the paired Stage 1 run's two stages together
+(same seed and fold; it waits for that run's result, or takes it from the
+results file), so that a Stage 1 gain cannot be just more training. Its
+patience depends on the budget (:mod:`~skeegvid.evaluation.grid`).
 
-Budgets (method §10 is ``"paper"``):
-
-=========  ==========  ========  ===========  =============  =====================
-budget     max_epochs  patience  lr S1 / S2   default seeds  meant for
-=========  ==========  ========  ===========  =============  =====================
-quick      30          10        3e-4 / 1e-4  0, 1, 2        a 2-core CPU, a first look
-cpu        150         10        1e-3 / 1e-3  0 .. 4         a 2-core CPU, converged
-paper      10,000      100       3e-4 / 1e-4  0 .. 4         the study's policy, on a GPU
-=========  ==========  ========  ===========  =============  =====================
-
-Both stages use the budget's cap, patience and learning rates; early stopping
+Budgets: ``"quick"``, ``"cpu"`` and ``"paper"`` (the study's policy), in the
+table of :mod:`~skeegvid.evaluation.grid`. Both stages use the budget's cap,
+patience and learning rates (no learning-rate schedule); early stopping
 watches 20 % of the TRAINING events (Stage 1: its selection score, Stage 2:
-the validation loss) and restores the best epoch. Under ``cpu`` both stages
-of EEGNet and ShallowFBCSPNet stop on a plateau well before the cap on 2b
-(``results.csv`` records the epochs and the restored epoch of each stage,
-and ``hit_max_epochs``). The input standardisation is the estimators'
+the validation loss) and restores the best epoch. ``results.csv`` records the
+epochs and the restored epoch of each stage, ``hit_max_epochs`` and
+``early_stopped``. The input standardisation is the estimators'
 ``scaling="channel"``, fitted on the training events only (not the
 validation events split off inside ``fit``).
 
@@ -53,13 +56,13 @@ and ``gains.png``.
 from __future__ import annotations
 
 import sys
-import time
-import traceback
 from pathlib import Path
 
 import pandas as pd
 
 from .data import _resolve_dataset, load_dataset
+from .driver import Grid, execute
+from .execution import PROTOCOLS, make_executor
 from .grid import (
     ANCHORS,
     ARMS,
@@ -72,20 +75,15 @@ from .grid import (
     make_estimator,
     plan_runs,
 )
-from .protocols import leave_one_subject_out, pooled_cross_session, within_subject
 from .results import (
     FULL,
-    NA,
     OBJECTIVES,
-    _append,
-    _done_keys,
-    _fmt_lambda,
     _log_invocation,
-    _read_results,
     fmt_fraction,
-    select_rows,
+    folder_lock,
+    read_results,
 )
-from .schedule import parse_stop_by, too_late
+from .schedule import parse_stop_by
 from .semisupervised import STAGE1_DATA, check_label_fraction
 
 __all__ = [
@@ -98,26 +96,6 @@ __all__ = [
     "make_estimator",
     "run_benchmark",
 ]
-
-#: Protocol name -> protocol function.
-PROTOCOLS = {
-    "pooled": pooled_cross_session,
-    "within": within_subject,
-    "loso": leave_one_subject_out,
-}
-
-
-# -- runner --------------------------------------------------------------------------
-def _matched_epochs(csv: Path, key: dict) -> int | None:
-    """Stage 1 + Stage 2 epochs of the paired Stage 1 run in ``csv`` (None if not there)."""
-    frame = _read_results(csv)
-    if frame.empty:
-        return None
-    rows = select_rows(frame, **key)
-    if rows.empty or rows["stage1_epochs"].isna().all():
-        return None
-    first = rows.iloc[0]
-    return int(first["stage1_epochs"]) + int(first["stage2_epochs"])
 
 
 def run_benchmark(
@@ -145,270 +123,158 @@ def run_benchmark(
     epoch_log: bool = False,
     stop_by=None,
     raise_errors: bool = False,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    threads: int | None = None,
 ) -> pd.DataFrame:
     """Run (or resume) a benchmark grid and append its rows to ``<out>/results.csv``.
 
     Parameters
     ----------
     dataset : {"bciciv2b", "sim"} or dataset object
-        ``"bciciv2b"``: the local BCI IV-2b export
-        (:class:`~skeegvid.datasets.BCIIV2bLocal`, ``data_path`` or
-        ``SKEEGVID_DATA``); ``"sim"``: 3 simulated VIG-48 subjects x 3 days.
-        Any dataset :func:`~skeegvid.evaluation.data.load_dataset` accepts works
-        too (then pass ``sfreq`` unless it is a Bunch with ``sfreq``).
+        ``"bciciv2b"``: the local BCI IV-2b export (``data_path`` or
+        ``SKEEGVID_DATA``); ``"sim"``: 3 simulated VIG-48 subjects x 3 days;
+        or anything :func:`~skeegvid.evaluation.data.load_dataset` accepts
+        (then pass ``sfreq`` unless it is a Bunch with ``sfreq``).
     protocol : {"pooled", "within", "loso"}
     models : list of str
         Network names (:data:`NETWORKS`) and anchors (:data:`ANCHORS`).
     pretrain : {"both", "yes", "no", "matched", "all"}
-        Which arms to run for the networks: ``"both"`` = plain and Stage 1,
-        ``"all"`` adds the compute-matched plain run (see the module
-        docstring).
+        The networks' arms: ``"both"`` = plain and Stage 1, ``"all"`` adds
+        the compute-matched plain run (see the module docstring).
     seeds : list of int or str, optional
         E.g. ``"0-4"``; default the budget's seeds.
-    budget : {"quick", "paper"}
+    budget : {"quick", "cpu", "paper"}
+        See :mod:`~skeegvid.evaluation.grid`.
     out : path-like
-        Output folder (created).
+        Output folder (created; locked while this call runs).
     device : str
+        ``"cuda"`` places every fit on its worker's GPU.
     subjects : list of int or str, optional
-        Pooled/within: the subjects used. LOSO: the subjects held out in
-        turn (the training pool is always every other subject).
-    lambda_cls : list of float, optional
-        Stage 1 guidance weights (default ``[0.1]``); several = ablation.
-    predictor : list of str, optional
-        Stage 1 predictors (default ``["rope"]``); several = ablation.
-    objective : list of str, optional
-        Stage 1 objectives (default ``["full"]``; ``"ce"`` is CE-only).
+        Pooled/within: the subjects used. LOSO: those held out in turn (the
+        training pool is always every other subject).
+    lambda_cls, predictor, objective : list, optional
+        Stage 1 guidance weights (default ``[0.1]``), predictors (``["rope"]``)
+        and objectives (``["full"]``; ``"ce"`` is CE-only); several = ablation.
     stage1_data : list of {"train", "train+test"}, optional
-        What the Stage 1 runs fit on (default ``["train"]``); ``"train+test"``
-        adds the test trials' EEG without labels (see the module docstring).
+        What the Stage 1 runs fit on (default ``["train"]``).
     label_fraction : list of float, optional
-        Fractions of labelled training trials (default ``[1]``); each is its
-        own configuration for every arm.
+        Fractions of labelled training trials (default ``[1]``).
     max_epochs, patience : int, optional
         Override the budget's caps (recorded in the results).
-    estimator_params : dict, optional
-        Extra :class:`~skeegvid.EEGVIDClassifier` parameters.
-    verbose : bool
-        One line per run (on stderr).
-    epoch_log : bool
-        Also print every fit's epoch log (skorch's table for each stage, on
-        stdout): a leave-one-subject-out fit can run for half an hour.
-        Changes no result; ``verbose`` in ``estimator_params`` wins.
-    stop_by : str or datetime, optional
-        Start no run expected to end after this time: ``"19:05"`` (today)
-        or an ISO date-time, for a session or a machine lent until then. A
-        run's expected duration is the median fit time of the latest five
-        runs of its arm in the results file; a run whose arm never ran starts
-        while the time has not passed. Skipped runs stay to do: the next call
-        resumes them (``skeegvid.evaluation.schedule``).
-    raise_errors : bool
-        Stop at the first failing run (default: log it to ``errors.log``,
-        go on; it is retried on the next call).
     data_path : path-like, optional
-        The data folder for ``"bciciv2b"`` (default: ``SKEEGVID_DATA`` or ``../shared/data``).
+        The data folder for ``"bciciv2b"``.
     sfreq : float, optional
         Sampling rate of an array dataset.
+    estimator_params : dict, optional
+        Extra :class:`~skeegvid.EEGVIDClassifier` / :class:`~skeegvid.TLPPretrainer`
+        parameters.
+    verbose : bool
+        A progress bar (fits done of planned, time left) and one line per run, on stderr.
+    epoch_log : bool
+        Also print every fit's epoch log (skorch's table per stage; serial runs).
+    stop_by : str or datetime, optional
+        Start no run expected to end after this time (``"19:05"`` or an ISO
+        date-time); see :mod:`~skeegvid.evaluation.schedule`.
+    raise_errors : bool
+        Stop at the first failing run (default: log it to ``errors.log``, go
+        on; it is retried on the next call).
+    n_jobs : int, default=1
+        Worker processes on this machine (1: fits run in this process).
+    scheduler : str, optional
+        Address of a ``dask.distributed`` scheduler to run the fits on.
+    threads : int, optional
+        Torch threads of each fit (default: leave the process's setting).
 
     Returns
     -------
     DataFrame
         Every row of ``results.csv`` (old and new).
     """
-    check_choice("protocol", protocol, PROTOCOLS)
-    deadline = None if stop_by is None else parse_stop_by(stop_by)
-    check_choice("pretrain", pretrain, ARMS)
-    check_choice("budget", budget, BUDGETS)
-    models = _parse_list(models) or list(DEFAULT_MODELS)
-    unknown = [m for m in models if m not in NETWORKS and m not in ANCHORS]
-    if unknown:
-        raise ValueError(f"Unknown models {unknown}; choose from {list(DEFAULT_MODELS)}.")
-    seeds = _parse_ints(seeds) or list(BUDGETS[budget]["seeds"])
-    subjects = _parse_ints(subjects)
-    lambdas = _parse_list(lambda_cls, float) or [0.1]
-    predictors = _parse_list(predictor) or ["rope"]
-    objectives = _parse_list(objective) or [FULL]
-    bad = [o for o in objectives if o not in OBJECTIVES]
-    if bad:
-        raise ValueError(f"Unknown objectives {bad}; choose from {list(OBJECTIVES)}.")
-    stage1_data = _parse_list(stage1_data) or ["train"]
-    bad = [d for d in stage1_data if d not in STAGE1_DATA]
-    if bad:
-        raise ValueError(f"Unknown stage1_data {bad}; choose from {list(STAGE1_DATA)}.")
-    fractions = _parse_list(label_fraction, float) or [1.0]
-    fractions = [fmt_fraction(check_label_fraction(f)) for f in fractions]
-    caps = {
-        "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
-        "patience": int(patience or BUDGETS[budget]["patience"]),
-    }
+    options = dict(locals())  # every argument above, checked and used by _run
+    return _run(**options)
 
-    data, name, sfreq, grid = _resolve_dataset(dataset, data_path, sfreq)
+
+def _run(dataset, protocol, out, verbose, n_jobs, scheduler, **options) -> pd.DataFrame:
+    """:func:`run_benchmark` once its arguments are bound."""
+    check_choice("protocol", protocol, PROTOCOLS)
+    grid = _grid(protocol, **options)
+    data, grid.name, grid.sfreq, grid.grid_shape = _resolve_dataset(
+        dataset, options["data_path"], options["sfreq"]
+    )
+    subjects = _parse_ints(options["subjects"])
     X, y, meta, _ = load_dataset(data, None if protocol == "loso" else subjects)
-    loaded = (X, y, meta, name)  # load once, reuse for every run
-    all_subjects = sorted(pd.unique(meta["subject"]).tolist())
+    loaded = (X, y, meta, grid.name)  # loaded once in this process, reused by its fits
     if protocol == "pooled":
         folds = ["all"]
     elif subjects is not None and protocol == "loso":
         folds = list(subjects)
     else:
-        folds = all_subjects
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    csv = out / "results.csv"
-    _log_invocation(
-        out / "invocations.jsonl",
-        {
-            "dataset": name,
-            "protocol": protocol,
-            "models": models,
-            "pretrain": pretrain,
-            "seeds": seeds,
-            "budget": budget,
-            **caps,
-            "device": device,
-            "subjects": subjects,
-            "lambda_cls": lambdas,
-            "predictor": predictors,
-            "objective": objectives,
-            "stage1_data": stage1_data,
-            "label_fraction": fractions,
-        },
-    )
-
-    done = _done_keys(_read_results(csv))
-    plan = list(
-        plan_runs(
-            models, pretrain, seeds, lambdas, predictors, objectives, stage1_data, fractions, folds
-        )
-    )
-    todo = [
-        run
-        for run in plan
-        if (name, protocol, run[0], run[1], str(run[2]), *run[3:8], str(run[8]), budget) not in done
-    ]
-    log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if verbose else (lambda msg: None)
-    fit_params = {**({"verbose": 1} if epoch_log else {}), **(estimator_params or {})}
-    log(
-        f"skeegvid benchmark: {len(plan)} runs, {len(plan) - len(todo)} already in {csv}, "
-        f"{len(todo)} to go ({name}, {protocol}, budget {budget}: max_epochs "
-        f"{caps['max_epochs']}, patience {caps['patience']}"
-        + (f"; stop-by {deadline:%Y-%m-%d %H:%M})." if deadline else ").")
-    )
-
-    func = PROTOCOLS[protocol]
-    not_started = 0
-    for i, (model, mode, seed, lam, pred, objective, data, frac, fold) in enumerate(todo, 1):
-        label = (
-            f"[{i}/{len(todo)}] {protocol} {model} pretrain={mode}"
-            + (f" lambda_cls={lam} predictor={pred} objective={objective}" if mode == "yes" else "")
-            + (f" stage1_data={data}" if data != "train" else "")
-            + (f" label_fraction={frac}" if frac != "1" else "")
-            + f" seed={seed}"
-            + ("" if fold == "all" else f" subject={fold}")
-        )
-        run_caps = dict(caps)
-        if mode == "matched":
-            paired = {
-                "dataset": name,
-                "protocol": protocol,
-                "model": model,
-                "pretrain": "yes",
-                "seed": seed,
-                "lambda_cls": _fmt_lambda(lambdas[0]),
-                "predictor": predictors[0],
-                "objective": FULL if FULL in objectives else objectives[0],
-                "stage1_data": "train",
-                "label_fraction": frac,
-                "fold": fold,
-                "budget": budget,
-            }
-            epochs = _matched_epochs(csv, paired)
-            if epochs is None:
-                log(f"{label}: skipped, its paired Stage 1 run is not in {csv} yet.")
-                continue
-            # every epoch runs (patience = the cap); the best validation epoch is restored
-            run_caps = {"max_epochs": epochs, "patience": epochs}
-            label += f" ({epochs} epochs)"
-        arm = {"model": model, "pretrain": mode, "stage1_data": data, "label_fraction": frac}
-        why = (
-            too_late(
-                _read_results(csv), deadline, dataset=name, protocol=protocol, budget=budget, **arm
-            )
-            if deadline
-            else None
-        )
-        if why:
-            log(f"{label}: not started ({why}).")
-            not_started += 1
-            continue
-        log(label + " ...")
-
-        def factory(
-            s, model=model, mode=mode, lam=lam, pred=pred, objective=objective, run_caps=run_caps
-        ):
-            return make_estimator(
-                model,
-                pretrain=mode == "yes",
-                seed=s,
-                sfreq=sfreq,
-                budget=budget,
-                device=device,
-                lambda_cls=0.1 if lam == NA else float(lam),
-                predictor="rope" if pred == NA else pred,
-                objective=FULL if objective == NA else objective,
-                grid_shape=grid,
-                **run_caps,
-                **fit_params,
-            )
-
-        kwargs = {
-            "seeds": [seed],
-            "model_name": model,
-            "pretrain_label": mode,
-            "verbose": False,
-            "stage1_data": data,
-            "label_fraction": float(frac),
-        }
-        if protocol == "loso":
-            kwargs["subjects"], kwargs["held_out"] = None, [fold]
-        elif protocol == "within":
-            kwargs["subjects"] = [fold]
-        start = time.perf_counter()
+        folds = sorted(pd.unique(meta["subject"]).tolist())
+    grid.subjects = None if protocol == "loso" or subjects is None else tuple(subjects)
+    grid.out = out = Path(out)
+    grid.log = _logger(verbose)
+    with folder_lock(out):
+        _log_invocation(out / "invocations.jsonl", grid.record())
+        plan = list(plan_runs(grid.models, options["pretrain"], grid.seeds, *grid.axes, folds))
+        executor = make_executor(n_jobs, scheduler)
         try:
-            rows = func(loaded, factory, **kwargs)
-        except Exception as err:
-            if raise_errors:
-                raise
-            with open(out / "errors.log", "a") as fh:
-                fh.write(f"{label}\n{traceback.format_exc()}\n")
-            log(f"    FAILED ({type(err).__name__}: {err}); logged to {out / 'errors.log'}")
-            continue
-        rows = rows.assign(
-            label_fraction=frac,
-            lambda_cls=lam,
-            predictor=pred,
-            objective=objective,
-            fold=str(fold),
-            budget=budget,
-            device=device,
-            **run_caps,
-        )
-        if not _append(csv, rows):
-            log(f"    {csv} already holds this run (another invocation wrote it): not appended")
-            continue
-        first = rows.iloc[0]
-        win = first["window_accuracy"]
-        epochs_note = "".join(
-            f", {stage} epochs {int(first[f'{stage}_epochs'])}"
-            f" (best {int(first[f'{stage}_best_epoch'])})"
-            for stage in ("stage1", "stage2")
-            if not pd.isna(first[f"{stage}_epochs"])
-        )
-        log(
-            f"    window acc {'-' if pd.isna(win) else f'{win:.4f}'}, trial acc "
-            f"{first['trial_accuracy']:.4f}, fit {first['fit_time']:.1f} s{epochs_note}, "
-            f"total {time.perf_counter() - start:.1f} s"
-        )
-    if not_started:
-        log(f"{not_started} runs not started before the stop-by time: the next call resumes them.")
-    return _read_results(csv)
+            # workers load a named dataset themselves; arrays travel with the tasks
+            remote = executor.capacity > 1 or scheduler
+            named = not isinstance(data, dict | tuple | list) and not hasattr(data, "keys")
+            execute(grid, plan, executor, data if remote and named else loaded, verbose)
+        finally:
+            executor.close()
+    return read_results(out / "results.csv")
+
+
+def _grid(protocol: str, **options) -> Grid:
+    """The grid's settings from :func:`run_benchmark`'s arguments (checked)."""
+    deadline = None if options["stop_by"] is None else parse_stop_by(options["stop_by"])
+    check_choice("pretrain", options["pretrain"], ARMS)
+    budget = options["budget"]
+    check_choice("budget", budget, BUDGETS)
+    models = _parse_list(options["models"]) or list(DEFAULT_MODELS)
+    unknown = [m for m in models if m not in NETWORKS and m not in ANCHORS]
+    if unknown:
+        raise ValueError(f"Unknown models {unknown}; choose from {list(DEFAULT_MODELS)}.")
+    objectives = _parse_list(options["objective"]) or [FULL]
+    stage1_data = _parse_list(options["stage1_data"]) or ["train"]
+    for what, values, allowed in [
+        ("objectives", objectives, OBJECTIVES),
+        ("stage1_data", stage1_data, STAGE1_DATA),
+    ]:
+        bad = [v for v in values if v not in allowed]
+        if bad:
+            raise ValueError(f"Unknown {what} {bad}; choose from {list(allowed)}.")
+    fractions = _parse_list(options["label_fraction"], float) or [1.0]
+    epoch_log = {"verbose": 1} if options["epoch_log"] else {}
+    if options["threads"] is not None and int(options["threads"]) < 1:
+        raise ValueError(f"threads must be a positive integer, got {options['threads']}.")
+    return Grid(
+        protocol=protocol,
+        budget=budget,
+        models=models,
+        seeds=_parse_ints(options["seeds"]) or list(BUDGETS[budget]["seeds"]),
+        lambdas=_parse_list(options["lambda_cls"], float) or [0.1],
+        predictors=_parse_list(options["predictor"]) or ["rope"],
+        objectives=objectives,
+        stage1_data=stage1_data,
+        fractions=[fmt_fraction(check_label_fraction(f)) for f in fractions],
+        max_epochs=int(options["max_epochs"] or BUDGETS[budget]["max_epochs"]),
+        patience=int(options["patience"] or BUDGETS[budget]["patience"]),
+        device=options["device"],
+        fit_params={**epoch_log, **(options["estimator_params"] or {})},
+        threads=options["threads"],
+        deadline=deadline,
+        raise_errors=options["raise_errors"],
+    )
+
+
+def _logger(verbose: bool):
+    """Print a line on stderr above the progress bar (or nothing, when not verbose)."""
+    if not verbose:
+        return lambda msg: None
+    from tqdm import tqdm
+
+    return lambda msg: tqdm.write(msg, file=sys.stderr)
