@@ -1,0 +1,66 @@
+"""The grid's fits in worker processes: same rows as serial; a worker killed mid-grid loses nothing."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from skeegvid.evaluation.results import KEY
+from skeegvid.evaluation.runner import run_benchmark
+
+from ._faults import KillOnce
+from .test_runner import _tiny_dataset
+
+#: What must not depend on where a fit ran.
+SAME = [
+    "window_accuracy",
+    "trial_accuracy",
+    "stage1_epochs",
+    "stage1_best_epoch",
+    "stage2_epochs",
+    "stage2_best_epoch",
+    "max_epochs",
+    "patience",
+    "threads",
+]
+GRID = dict(models="tsrl,eegnet", pretrain="all", seeds="0", max_epochs=3, patience=2)
+
+
+def _sorted(frame: pd.DataFrame) -> pd.DataFrame:
+    frame = frame.sort_values([*KEY, "subject"], ignore_index=True)
+    return frame[[*KEY, "subject", *SAME]]
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    frame = run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", out=out, verbose=False, **GRID)
+    assert len(frame) == 4 * 3  # 4 fits x (all + 2 subjects)
+    return _sorted(frame)
+
+
+def test_n_jobs_2_gives_the_serial_rows(tmp_path, serial):
+    frame = run_benchmark(
+        _tiny_dataset(sfreq=100.0), "pooled", out=tmp_path, verbose=False, n_jobs=2, **GRID
+    )
+    pd.testing.assert_frame_equal(_sorted(frame), serial)
+    assert not (tmp_path / "checkpoints").exists() or not any((tmp_path / "checkpoints").iterdir())
+    assert (frame["threads"] == 1).all() and frame["versions"].str.contains("torch=").all()
+
+
+def test_a_worker_killed_mid_grid_loses_no_row(tmp_path, serial, capsys):
+    marker = tmp_path / "kill-once"
+    marker.touch()
+    params = {"callbacks": [KillOnce(str(marker), epoch=2)]}
+    kw = dict(out=tmp_path / "out", n_jobs=2, estimator_params=params, **GRID)
+    first = run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", **kw)
+    assert not marker.exists()  # a worker died
+    err = capsys.readouterr().err
+    assert "FAILED" in err and "the next call runs them again" in err
+    assert "TerminatedWorkerError" in (tmp_path / "out" / "errors.log").read_text()
+    assert len(first) < len(serial)
+    again = run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", **kw)
+    assert "resumes its checkpoint" in capsys.readouterr().err
+    csv = pd.read_csv(tmp_path / "out" / "results.csv", keep_default_na=False)
+    assert not csv.duplicated(subset=[*KEY, "subject"]).any()  # no row written twice
+    pd.testing.assert_frame_equal(_sorted(again), serial)  # none lost, each as if never cut
