@@ -199,22 +199,22 @@ def _run(dataset, protocol, out, verbose, n_jobs, scheduler, **options) -> pd.Da
     """:func:`run_benchmark` once its arguments are bound."""
     check_choice("protocol", protocol, PROTOCOLS)
     grid = _grid(protocol, **options)
-    data, grid.name, grid.sfreq, grid.grid_shape = _resolve_dataset(
-        dataset, options["data_path"], options["sfreq"]
-    )
-    subjects = _parse_ints(options["subjects"])
-    X, y, meta, _ = load_dataset(data, None if protocol == "loso" else subjects)
-    loaded = (X, y, meta, grid.name)  # loaded once in this process, reused by its fits
-    if protocol == "pooled":
-        folds = ["all"]
-    elif subjects is not None and protocol == "loso":
-        folds = list(subjects)
-    else:
-        folds = sorted(pd.unique(meta["subject"]).tolist())
-    grid.subjects = None if protocol == "loso" or subjects is None else tuple(subjects)
     grid.out = out = Path(out)
     grid.log = _logger(verbose)
-    with folder_lock(out):
+    with folder_lock(out):  # before the data: a second call on the folder stops at once
+        data, grid.name, grid.sfreq, grid.grid_shape = _resolve_dataset(
+            dataset, options["data_path"], options["sfreq"]
+        )
+        subjects = _parse_ints(options["subjects"])
+        X, y, meta, _ = load_dataset(data, None if protocol == "loso" else subjects)
+        loaded = (X, y, meta, grid.name)  # loaded once in this process, reused by its fits
+        if protocol == "pooled":
+            folds = ["all"]
+        elif subjects is not None and protocol == "loso":
+            folds = list(subjects)
+        else:
+            folds = sorted(pd.unique(meta["subject"]).tolist())
+        grid.subjects = None if protocol == "loso" or subjects is None else tuple(subjects)
         _log_invocation(out / "invocations.jsonl", grid.record())
         plan = list(plan_runs(grid.models, options["pretrain"], grid.seeds, *grid.axes, folds))
         executor = make_executor(n_jobs, scheduler)

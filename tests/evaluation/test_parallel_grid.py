@@ -1,4 +1,4 @@
-"""The grid's fits in worker processes: same rows as serial; a worker killed mid-grid loses nothing."""
+"""Fits in worker processes: the serial rows; a worker killed mid-grid loses no row."""
 
 from __future__ import annotations
 
