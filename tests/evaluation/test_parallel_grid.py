@@ -48,6 +48,7 @@ def test_n_jobs_2_gives_the_serial_rows(tmp_path, serial):
     assert (frame["threads"] == 1).all() and frame["versions"].str.contains("torch=").all()
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_grid_loses_no_row(tmp_path, serial, capsys):
     marker = tmp_path / "kill-once"
     marker.touch()
@@ -64,3 +65,24 @@ def test_a_worker_killed_mid_grid_loses_no_row(tmp_path, serial, capsys):
     csv = pd.read_csv(tmp_path / "out" / "results.csv", keep_default_na=False)
     assert not csv.duplicated(subset=[*KEY, "subject"]).any()  # no row written twice
     pd.testing.assert_frame_equal(_sorted(again), serial)  # none lost, each as if never cut
+
+
+@pytest.mark.slow
+def test_a_dask_local_cluster_gives_the_serial_rows(tmp_path, serial):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        local_directory=str(tmp_path / "dask"),
+    ) as cluster:
+        frame = run_benchmark(
+            _tiny_dataset(sfreq=100.0),
+            "pooled",
+            out=tmp_path / "out",
+            verbose=False,
+            scheduler=cluster.scheduler_address,
+            **GRID,
+        )
+    pd.testing.assert_frame_equal(_sorted(frame), serial)

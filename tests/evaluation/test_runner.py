@@ -283,3 +283,26 @@ def test_plan_runs_puts_each_compute_matched_run_after_its_stage1_run():
         ("tsrl", "n/a", 1),
         ("tsrl", "n/a", 2),
     ]
+
+
+def test_paper_budget_matched_arm_keeps_the_patience_and_records_its_early_stop(tmp_path):
+    from skeegvid.evaluation.grid import Arm, Run
+
+    data = _tiny_dataset(sfreq=100.0)
+    kw = dict(models="eegnet", seeds="0", verbose=False, max_epochs=6, raise_errors=True)
+    paper = run_benchmark(
+        data, "pooled", pretrain="all", budget="paper", patience=1, out=tmp_path / "p", **kw
+    )
+    runs = paper[paper.subject == "all"].set_index("pretrain")
+    tlp, matched = runs.loc[Arm.TLP], runs.loc[Arm.MATCHED]
+    assert matched.max_epochs == tlp.stage1_epochs + tlp.stage2_epochs
+    assert matched.patience == 1  # the budget's patience, as the Stage 1 run's stages
+    assert str(matched.early_stopped) == str(matched.stage2_epochs < matched.max_epochs)
+    assert str(runs.loc[Arm.PLAIN].early_stopped) == str(runs.loc[Arm.PLAIN].stage2_epochs < 6)
+    # quick and cpu keep the committed meaning: every epoch runs, the best one restored
+    quick = run_benchmark(data, "pooled", pretrain="all", budget="quick", out=tmp_path / "q", **kw)
+    q = quick[quick.subject == "all"].set_index("pretrain").loc["matched"]
+    assert q.patience == q.max_epochs == q.stage2_epochs and str(q.early_stopped) == "False"
+    assert Run("m", Arm.MATCHED, 0, "-", "-", "-", "train", "1", "all").key("d", "p", "b")[3] == (
+        "matched"
+    )
