@@ -1,16 +1,22 @@
-"""Which runs of the BCI IV-2b grids (issues 12 and 13) are done, and what the rest costs.
+"""Which runs of the BCI IV-2b grids (issues 12, 13 and 33) are done, and what the rest costs.
 
-Reads the committed ``results.csv`` files; for every cell of the two issues'
+Reads the committed ``results.csv`` files; for every cell of the issues'
 grids it counts the seeds (and, for leave-one-subject-out, the folds) done,
 and estimates the single-thread fit time of what is missing from the median
-fit time of the same (model, Stage 1 arm) in the files. Writes
-``benchmarks/results/grid_status.md`` and prints it.
+fit time of the same (model, Stage 1 arm) in the files. The paper recipe
+(issue 33: ``--budget paper``, never run at this size) is estimated per epoch
+instead: epochs expected per stage times the time of one epoch (see
+:func:`paper_estimate`). Writes ``benchmarks/results/grid_status.md`` and
+prints it.
 
     python benchmarks/grid_status.py
+    nice -n 10 python benchmarks/grid_status.py --measure   # time a few epochs first
 """
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 from pathlib import Path
 
@@ -211,7 +217,130 @@ def status() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# -- issue 33: the paper recipe on pooled 2b ----------------------------------------------
+PAPER = "bciciv2b_pooled_paper"
+PAPER_MODELS, PAPER_SEEDS = ("eegnet", "shallow"), (0, 1, 2)
+#: lr of (Stage 1, Stage 2) under cpu and paper; patience and cap under paper
+CPU_LR, PAPER_LR, PAPER_PATIENCE, PAPER_CAP = (1e-3, 1e-3), (3e-4, 1e-4), 100, 10_000
+EPOCH_TIMES = RESULTS / "paper_epoch_times.json"
+
+
+def _pooled_cpu(frames, model: str) -> pd.DataFrame:
+    frame = frames.get(POOLED, pd.DataFrame())
+    rows = select_rows(frame, model=model, subject="all", **TRAIN)
+    return rows[rows["lambda_cls"].isin(["0.1", "-"]) & rows["predictor"].isin(["rope", "-"])]
+
+
+def epoch_seconds(frames, model: str) -> tuple[float, float]:
+    """(Stage 1, Stage 2) seconds per epoch: measured (``--measure``) or from the cpu runs.
+
+    From the committed cpu runs: a plain fit's time over its epochs gives
+    Stage 2's (the same network and data); a TLP fit's time less its Stage 2
+    epochs, over its Stage 1 epochs, gives Stage 1's. Medians over seeds.
+    """
+    if EPOCH_TIMES.is_file():
+        measured = json.loads(EPOCH_TIMES.read_text()).get(model)
+        if measured:
+            return float(measured["stage1_s"]), float(measured["stage2_s"])
+    rows = _pooled_cpu(frames, model)
+    plain = rows[rows["pretrain"] == "no"]
+    t2 = float(np.median(plain["fit_time"] / plain["stage2_epochs"]))
+    tlp = rows[rows["pretrain"] == "yes"]
+    t1 = float(np.median((tlp["fit_time"] - t2 * tlp["stage2_epochs"]) / tlp["stage1_epochs"]))
+    return t1, t2
+
+
+def expected_epochs(frames, model: str, scenario: str) -> dict[str, float]:
+    """Epochs per stage and arm under the paper recipe, from the cpu runs' restored epochs.
+
+    ``"low"``: the best epoch comes where it came under cpu, then patience
+    100 runs. ``"central"``: the best epoch comes later by the ratio of the
+    learning rates (Stage 1 x3.3, Stage 2 x10), then patience 100. Capped at
+    10,000. The matched arm runs the TLP run's two stages' epochs or stops
+    on its own patience, like the plain arm, whichever comes first.
+    """
+    rows = _pooled_cpu(frames, model)
+
+    def stage(arm: str, column: str, index: int) -> float:
+        best = float(np.median(rows.loc[rows["pretrain"] == arm, column]))
+        scale = CPU_LR[index] / PAPER_LR[index] if scenario == "central" else 1.0
+        return min(best * scale + PAPER_PATIENCE, PAPER_CAP)
+
+    plain = stage("no", "stage2_best_epoch", 1)
+    s1, s2 = stage("yes", "stage1_best_epoch", 0), stage("yes", "stage2_best_epoch", 1)
+    return {"plain": plain, "tlp_s1": s1, "tlp_s2": s2, "matched": min(plain, s1 + s2)}
+
+
+def paper_estimate(frames) -> pd.DataFrame:
+    """Single-thread hours of the paper-recipe cells still missing, in two scenarios."""
+    done = frames.get(PAPER, pd.DataFrame())
+    rows = []
+    for model in PAPER_MODELS:
+        t1, t2 = epoch_seconds(frames, model)
+        for arm, pretrain in [("plain", "no"), ("TLP", "yes"), ("compute-matched", "matched")]:
+            have = set()
+            if not done.empty:
+                have = set(select_rows(done, model=model, pretrain=pretrain, subject="all").seed)
+            missing = [s for s in PAPER_SEEDS if s not in {int(v) for v in have}]
+            row = {"cell": f"pooled paper {model} {arm}", "seeds": "0-2"}
+            row["done"] = f"{len(PAPER_SEEDS) - len(missing)} of {len(PAPER_SEEDS)}"
+            for scenario in ("low", "central"):
+                e = expected_epochs(frames, model, scenario)
+                epochs = {"plain": (0, e["plain"]), "TLP": (e["tlp_s1"], e["tlp_s2"])}
+                s1, s2 = epochs.get(arm, (0, e["matched"]))
+                row[f"epochs S1+S2 ({scenario})"] = f"{s1:.0f}+{s2:.0f}"
+                row[f"missing core-h ({scenario})"] = round(
+                    len(missing) * (s1 * t1 + s2 * t2) / 3600, 1
+                )
+            row["s/epoch S1, S2"] = f"{t1:.1f}, {t2:.1f}"
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def measure_epochs(n_epochs: int = 2) -> dict:
+    """Time ``n_epochs`` of each paper model per stage on pooled 2b (1 thread); save them."""
+    import time
+
+    import torch
+
+    from skeegvid.datasets import BCIIV2bLocal
+    from skeegvid.evaluation.data import load_dataset, split_sessions
+    from skeegvid.evaluation.grid import make_estimator
+
+    torch.set_num_threads(1)
+    data = BCIIV2bLocal()
+    X, y, meta, _ = load_dataset(data)
+    train = split_sessions(meta, data)
+    X, y = X[train], y[train]
+    times = {}
+    for model in PAPER_MODELS:
+        took = {}
+        for pretrain in (False, True):
+            est = make_estimator(
+                model,
+                pretrain=pretrain,
+                seed=0,
+                sfreq=250.0,
+                budget="paper",
+                max_epochs=n_epochs,
+            )
+            start = time.perf_counter()
+            est.fit(X, y)
+            took[pretrain] = time.perf_counter() - start
+        t2 = took[False] / n_epochs
+        times[model] = {"stage1_s": (took[True] - took[False]) / n_epochs, "stage2_s": t2}
+        print(model, times[model], flush=True)
+    times["note"] = (
+        f"{n_epochs} epochs per stage, 1 thread, fit time including data preparation; "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (shared machine)"
+    )
+    EPOCH_TIMES.write_text(json.dumps(times, indent=1) + "\n")
+    return times
+
+
 def main() -> None:
+    if "--measure" in sys.argv[1:]:
+        measure_epochs()
     table = status()
     lines = [
         "# BCI IV-2b grids: done and missing",
@@ -236,6 +365,26 @@ def main() -> None:
             block.drop(columns="issue").to_markdown(index=False),
             "",
         ]
+    paper = paper_estimate(_frames())
+    low, central = paper["missing core-h (low)"].sum(), paper["missing core-h (central)"].sum()
+    source = "measured (`--measure`)" if EPOCH_TIMES.is_file() else "from the cpu runs' fit times"
+    lines += [
+        f"## Issue 33: the paper recipe, about {low:.0f} to {central:.0f} single-thread hours "
+        "missing",
+        "",
+        "`--budget paper` (lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs), pooled 2b, "
+        "seeds 0-2, in `benchmarks/results/bciciv2b_pooled_paper/`. Never run at this size, so "
+        "the estimate is per epoch: the epochs each stage is expected to run times the time of "
+        f"one epoch ({source}). Low: each stage's best epoch comes where it came under cpu "
+        "(lr 1e-3, patience 10), then 100 epochs of patience. Central: the best epoch comes "
+        "later by the ratio of the learning rates (Stage 1 ×3.3, Stage 2 ×10). The matched arm "
+        "stops on its own patience like the plain arm, or at the TLP run's two stages' epochs. "
+        f"With `--n-jobs 2` on two cores the wall time is about half: {low / 2:.0f} to "
+        f"{central / 2:.0f} h.",
+        "",
+        paper.to_markdown(index=False),
+        "",
+    ]
     text = "\n".join(lines)
     (RESULTS / "grid_status.md").write_text(text + "\n")
     print(text)
