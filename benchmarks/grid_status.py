@@ -298,9 +298,12 @@ def paper_estimate(frames) -> pd.DataFrame:
 
 
 def measure_epochs(n_epochs: int = 2) -> dict:
-    """Time ``n_epochs`` of each paper model per stage on pooled 2b (1 thread); save them."""
-    import time
+    """Time ``n_epochs`` of each stage of each paper model on pooled 2b (1 thread); save them.
 
+    One TLP fit per model at the paper's learning rates; the epoch times are
+    skorch's per-epoch durations (``dur``), so data preparation is left out.
+    Stage 2 of a TLP fit is the plain network's training on the same data.
+    """
     import torch
 
     from skeegvid.datasets import BCIIV2bLocal
@@ -314,25 +317,18 @@ def measure_epochs(n_epochs: int = 2) -> dict:
     X, y = X[train], y[train]
     times = {}
     for model in PAPER_MODELS:
-        took = {}
-        for pretrain in (False, True):
-            est = make_estimator(
-                model,
-                pretrain=pretrain,
-                seed=0,
-                sfreq=250.0,
-                budget="paper",
-                max_epochs=n_epochs,
-            )
-            start = time.perf_counter()
-            est.fit(X, y)
-            took[pretrain] = time.perf_counter() - start
-        t2 = took[False] / n_epochs
-        times[model] = {"stage1_s": (took[True] - took[False]) / n_epochs, "stage2_s": t2}
+        est = make_estimator(
+            model, pretrain=True, seed=0, sfreq=250.0, budget="paper", max_epochs=n_epochs
+        )
+        clf = est.fit(X, y).named_steps["classifier"]
+        times[model] = {
+            "stage1_s": float(np.median(clf.pretrainer_.history_[:, "dur"])),
+            "stage2_s": float(np.median(clf.history_[:, "dur"])),
+        }
         print(model, times[model], flush=True)
     times["note"] = (
-        f"{n_epochs} epochs per stage, 1 thread, fit time including data preparation; "
-        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (shared machine)"
+        f"median of {n_epochs} epochs per stage (skorch's dur), 1 thread; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (a shared machine)"
     )
     EPOCH_TIMES.write_text(json.dumps(times, indent=1) + "\n")
     return times

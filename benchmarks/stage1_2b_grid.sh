@@ -4,11 +4,14 @@
 #   bash benchmarks/stage1_2b_grid.sh a   # EEGNet: arms x seeds 0-4, then its ablations
 #   bash benchmarks/stage1_2b_grid.sh b   # ShallowFBCSPNet arms x seeds 0-2, then quick-budget nets
 #   bash benchmarks/stage1_2b_grid.sh c   # within-subject and leave-one-subject-out
+#   bash benchmarks/stage1_2b_grid.sh paper  # issue 33: the paper's recipe, EEGNet and Shallow
 #
 # Every command appends each finished run to its folder's results.csv and skips
-# the runs already there, so a queue stopped anywhere resumes where it stopped
-# when started again. Two queues can run at once on a 2-core machine (one torch
-# thread each); they write to different folders or to different runs of one.
+# the runs already there, and every fit checkpoints each epoch, so a queue
+# stopped anywhere resumes where it stopped (fits included) when started again.
+# A folder is written by one invocation at a time (it is locked): to use both
+# cores of a 2-core machine, run one queue with N_JOBS=2 (two fits at once, one
+# torch thread each), e.g. N_JOBS=2 bash benchmarks/stage1_2b_grid.sh paper.
 # The report (report.md with the claims, gains.png) is rewritten after each
 # command. Data: SKEEGVID_DATA or ../shared/data.
 set -euo pipefail
@@ -16,7 +19,11 @@ cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 RESULTS=benchmarks/results
 # STOP_BY=HH:MM: start no run expected to end after then (a session's end)
-run() { skeegvid benchmark --dataset bciciv2b --threads 1 ${STOP_BY:+--stop-by "$STOP_BY"} "$@"; }
+# N_JOBS=2: two fits at once in worker processes
+run() {
+    skeegvid benchmark --dataset bciciv2b --threads 1 ${N_JOBS:+--n-jobs "$N_JOBS"} \
+        ${STOP_BY:+--stop-by "$STOP_BY"} "$@"
+}
 
 case "${1:-a}" in
 a)
@@ -52,8 +59,14 @@ c)
         --seeds 0-2 --out $loso
     python benchmarks/share_runs.py $loso ${loso}_unlabeled
     ;;
+paper)
+    # the paper's recipe (issue 33): lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs, no
+    # learning-rate schedule; the compute-matched arm keeps patience 100 (column early_stopped)
+    run --protocol pooled --budget paper --models eegnet,shallow --pretrain all --seeds 0-2 \
+        --out $RESULTS/bciciv2b_pooled_paper
+    ;;
 *)
-    echo "usage: $0 a|b|c" >&2
+    echo "usage: $0 a|b|c|paper" >&2
     exit 2
     ;;
 esac

@@ -8,8 +8,9 @@
 # SEEDS (default 0-4; the issue's LOSO grid is 0-2) and MODELS (default
 # eegnet,shallow) narrow a queue. Every finished run is appended to the
 # folder's results.csv and skipped when the queue starts again, so a stopped
-# queue resumes where it stopped; two queues can share the pooled folder (one
-# torch thread each). The study-setting rows (label fraction 1, Stage 1 on the
+# queue resumes where it stopped (each fit checkpoints every epoch). A folder
+# is written by one invocation at a time (it is locked): N_JOBS=2 runs two fits
+# at once in one queue (one torch thread each). The study-setting rows (label fraction 1, Stage 1 on the
 # training sessions) of the pooled and LOSO folders are the same runs as
 # issue 12's grids' (bciciv2b_pooled_cpu, bciciv2b_loso_cpu), copied by
 # share_runs.py so that the report can pair them without fitting them twice.
@@ -23,7 +24,7 @@ MODELS=${MODELS:-eegnet,shallow}
 # STOP_BY=HH:MM: start no run expected to end after then (a session's end)
 run() {
     skeegvid benchmark --dataset bciciv2b --budget cpu --threads 1 --models "$MODELS" \
-        ${STOP_BY:+--stop-by "$STOP_BY"} "$@"
+        ${N_JOBS:+--n-jobs "$N_JOBS"} ${STOP_BY:+--stop-by "$STOP_BY"} "$@"
 }
 
 case "${1:-scarcity}" in
