@@ -231,14 +231,14 @@ def _pooled_cpu(frames, model: str) -> pd.DataFrame:
     return rows[rows["lambda_cls"].isin(["0.1", "-"]) & rows["predictor"].isin(["rope", "-"])]
 
 
-def epoch_seconds(frames, model: str) -> tuple[float, float]:
-    """(Stage 1, Stage 2) seconds per epoch: measured (``--measure``) or from the cpu runs.
+def epoch_seconds(frames, model: str, measured: bool = False) -> tuple[float, float]:
+    """(Stage 1, Stage 2) seconds per epoch: from the cpu runs, or measured (``--measure``).
 
     From the committed cpu runs: a plain fit's time over its epochs gives
     Stage 2's (the same network and data); a TLP fit's time less its Stage 2
     epochs, over its Stage 1 epochs, gives Stage 1's. Medians over seeds.
     """
-    if EPOCH_TIMES.is_file():
+    if measured and EPOCH_TIMES.is_file():
         measured = json.loads(EPOCH_TIMES.read_text()).get(model)
         if measured:
             return float(measured["stage1_s"]), float(measured["stage2_s"])
@@ -271,12 +271,12 @@ def expected_epochs(frames, model: str, scenario: str) -> dict[str, float]:
     return {"plain": plain, "tlp_s1": s1, "tlp_s2": s2, "matched": min(plain, s1 + s2)}
 
 
-def paper_estimate(frames) -> pd.DataFrame:
+def paper_estimate(frames, measured: bool = False) -> pd.DataFrame:
     """Single-thread hours of the paper-recipe cells still missing, in two scenarios."""
     done = frames.get(PAPER, pd.DataFrame())
     rows = []
     for model in PAPER_MODELS:
-        t1, t2 = epoch_seconds(frames, model)
+        t1, t2 = epoch_seconds(frames, model, measured)
         for arm, pretrain in [("plain", "no"), ("TLP", "yes"), ("compute-matched", "matched")]:
             have = set()
             if not done.empty:
@@ -363,7 +363,18 @@ def main() -> None:
         ]
     paper = paper_estimate(_frames())
     low, central = paper["missing core-h (low)"].sum(), paper["missing core-h (central)"].sum()
-    source = "measured (`--measure`)" if EPOCH_TIMES.is_file() else "from the cpu runs' fit times"
+    source = "from the committed cpu runs' single-thread fit times"
+    measured = ""
+    if EPOCH_TIMES.is_file():
+        again = paper_estimate(_frames(), measured=True)
+        note = json.loads(EPOCH_TIMES.read_text()).get("note", "")
+        measured = (
+            f" With the epoch times measured by `--measure` ({note}) instead: "
+            f"{again['missing core-h (low)'].sum():.0f} to "
+            f"{again['missing core-h (central)'].sum():.0f} single-thread hours "
+            f"(s/epoch: {'; '.join(again['cell'].str.split().str[2].unique())} = "
+            f"{'; '.join(again['s/epoch S1, S2'].unique())})."
+        )
     lines += [
         f"## Issue 33: the paper recipe, about {low:.0f} to {central:.0f} single-thread hours "
         "missing",
@@ -376,7 +387,7 @@ def main() -> None:
         "later by the ratio of the learning rates (Stage 1 ×3.3, Stage 2 ×10). The matched arm "
         "stops on its own patience like the plain arm, or at the TLP run's two stages' epochs. "
         f"With `--n-jobs 2` on two cores the wall time is about half: {low / 2:.0f} to "
-        f"{central / 2:.0f} h.",
+        f"{central / 2:.0f} h.{measured}",
         "",
         paper.to_markdown(index=False),
         "",

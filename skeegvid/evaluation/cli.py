@@ -85,6 +85,13 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         help="fractions of labelled training trials, e.g. 0.1,0.25,0.5,1 (default 1); the "
         "rest join Stage 1 unlabelled, and plain networks train on the labelled part",
     )
+    _add_execution_arguments(p)
+    p.set_defaults(func=run_benchmark_cli)
+    return p
+
+
+def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
+    """How and where the fits run, and what is printed."""
     p.add_argument(
         "--threads",
         type=int,
@@ -135,8 +142,6 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="also print each fit's epoch log (both stages); changes no result",
     )
-    p.set_defaults(func=run_benchmark_cli)
-    return p
 
 
 def _parse_params(items) -> dict:
@@ -173,16 +178,20 @@ def run_benchmark_cli(args: argparse.Namespace) -> int:
     -------
     int
         The exit code: 1 if the output folder holds no results, 2 if the
-        benchmark could not run.
+        benchmark could not run, 130 after Ctrl-C.
     """
     from pathlib import Path
 
+    from .driver import Interrupted
     from .results import FolderLockedError
 
     out = Path(args.out)
     if not args.report_only:
         try:
             _run_protocols(args, out)
+        except Interrupted as err:
+            print(f"skeegvid benchmark: {err}.", file=sys.stderr)
+            return 130
         except (FileNotFoundError, FolderLockedError, ValueError, ImportError) as err:
             if args.raise_errors:
                 raise

@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import hashlib
 import shutil
+import signal
 import sys
+import threading
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -37,7 +40,32 @@ from .results import (
 )
 from .schedule import too_late
 
-__all__ = ["Grid", "execute"]
+__all__ = ["Grid", "Interrupted", "execute"]
+
+
+class Interrupted(BaseException):
+    """Ctrl-C while the grid runs: the fits stop at once and resume from their checkpoints.
+
+    Not a ``KeyboardInterrupt``: skorch takes that for "end training now"
+    and would finish the fit with fewer epochs, whose row would then count.
+    """
+
+
+@contextmanager
+def _ctrl_c_aborts():
+    """Make Ctrl-C raise :class:`Interrupted` (in the main thread) for the life of the block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def abort(signum, frame):
+        raise Interrupted("interrupted: the next call resumes the unfinished fits")
+
+    previous = signal.signal(signal.SIGINT, abort)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass
@@ -221,12 +249,13 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
         total=len(todo), disable=not verbose, file=sys.stderr, unit="fit", smoothing=0, leave=False
     )
     try:
-        while state.queue or state.inflight:
-            _submit(state, executor, handle, bar, len(todo))
-            if not state.inflight:
-                break
-            for future in executor.wait(list(state.inflight)):
-                _collect(state, future, bar)
+        with _ctrl_c_aborts():
+            while state.queue or state.inflight:
+                _submit(state, executor, handle, bar, len(todo))
+                if not state.inflight:
+                    break
+                for future in executor.wait(list(state.inflight)):
+                    _collect(state, future, bar)
     finally:
         bar.close()
     if state.not_started:

@@ -222,36 +222,30 @@ def make_estimator(
     model : str
         A key of :data:`NETWORKS` or one of :data:`ANCHORS`.
     pretrain : bool
-        Run Stage 1 (a :class:`~skeegvid.TLPPretrainer` with ``lambda_cls``
-        and ``predictor``, reachable as
-        ``classifier__pretrain__lambda_cls``) before Stage 2. Ignored by the
-        anchors.
+        Run Stage 1 (a :class:`~skeegvid.TLPPretrainer`, reachable as
+        ``classifier__pretrain``) before Stage 2. Ignored by the anchors.
     seed : int
         ``random_state`` of both stages (split, initialisation, shuffling).
     sfreq : float
-        Sampling rate; windows are 1 s (``sfreq`` samples).
+        Sampling rate; windows are 1 s.
     budget : {"quick", "cpu", "paper"}
         See the module docstring.
     device : str
     lambda_cls : float
     predictor : {"rope", "lstm", "gru", "transformer"}
     objective : {"full", "ce"}
-        Stage 1 objective: every term, or the weak-label CE alone
-        (``lambda_latent = lambda_cos = lambda_var = lambda_cov = 0``).
+        Stage 1 objective: every term, or the weak-label CE alone.
     grid_shape : (int, int), optional
         Passed to :class:`~skeegvid.EEGVIDClassifier` (coordinate loss on).
     max_epochs, patience : int, optional
         Override the budget's.
     verbose : int
-        skorch's epoch log.
     checkpoint_dir : path-like, optional
-        Give each stage a :class:`~skeegvid.callbacks.TrainingCheckpoint`
-        (``<checkpoint_dir>/stage1``, ``<checkpoint_dir>/stage2``): every
-        epoch is saved, and fitting the same run again resumes it.
+        Each stage gets a :class:`~skeegvid.callbacks.TrainingCheckpoint` in
+        ``<checkpoint_dir>/stage1`` or ``/stage2`` (every epoch; a refit resumes).
     **params
-        Extra parameters of :class:`~skeegvid.EEGVIDClassifier` and of the
-        :class:`~skeegvid.TLPPretrainer`, each given to the estimators that
-        have it (e.g. ``batch_size`` to both, ``heads`` to Stage 1).
+        Extra parameters of either stage, given to each stage that has it
+        (e.g. ``batch_size`` to both, ``heads`` to Stage 1).
 
     Returns
     -------
@@ -270,61 +264,54 @@ def make_estimator(
         raise ValueError(f"Unknown model {model!r}; choose from {list(NETWORKS) + list(ANCHORS)}.")
     check_choice("budget", budget, BUDGETS)
     check_choice("objective", objective, OBJECTIVES)
+    ce_only = {"lambda_latent": 0.0, "lambda_cos": 0.0, "lambda_var": 0.0, "lambda_cov": 0.0}
     from ..classifier import EEGVIDClassifier
     from ..preprocessing import make_preprocessing
     from ..pretrain import TLPPretrainer
 
-    caps = {
-        "max_epochs": int(max_epochs or BUDGETS[budget]["max_epochs"]),
-        "patience": int(patience or BUDGETS[budget]["patience"]),
-    }
     lr1, lr2 = BUDGETS[budget]["lr"]
-    common = dict(
-        sfreq=float(sfreq),
-        window_size=window,
-        # per-channel standardisation measured on the training events only
-        scaling="channel",
-        device=device,
-        random_state=seed,
-        verbose=verbose,
-        **caps,
+    # scaling: per-channel standardisation measured on the training events only
+    common = dict(sfreq=float(sfreq), window_size=window, scaling="channel", device=device)
+    common |= dict(random_state=seed, verbose=verbose)
+    common["max_epochs"] = int(max_epochs or BUDGETS[budget]["max_epochs"])
+    common["patience"] = int(patience or BUDGETS[budget]["patience"])
+    stage1_extra, stage2_extra = _stage_params(params, checkpoint_dir)
+    stage1 = pretrain and TLPPretrainer(
+        NETWORKS[model],
+        # explicit parameters win over the budget's
+        **{"lambda_cls": float(lambda_cls), "predictor": predictor, "lr": lr1, **common}
+        | (ce_only if objective == "ce" else {})
+        | stage1_extra,
     )
-    stage1_names, stage2_names = (
-        set(TLPPretrainer().get_params()),
-        set(EEGVIDClassifier().get_params()),
-    )
-    unknown = sorted(set(params) - stage1_names - stage2_names)
-    if unknown:
-        raise ValueError(f"Unknown estimator parameters {unknown}.")
-    stage1 = False
-    extra = list(params.pop("callbacks", None) or [])
-    if pretrain:
-        shared = {k: v for k, v in params.items() if k in stage1_names}
-        if extra or checkpoint_dir is not None:
-            shared["callbacks"] = extra + _checkpoints(checkpoint_dir, "stage1")
-        ce_only = {"lambda_latent": 0.0, "lambda_cos": 0.0, "lambda_var": 0.0, "lambda_cov": 0.0}
-        stage1_params = {
-            "lambda_cls": float(lambda_cls),
-            "predictor": predictor,
-            "lr": lr1,
-            **common,
-            **(ce_only if objective == "ce" else {}),
-            **shared,  # explicit parameters win over the budget's
-        }
-        stage1 = TLPPretrainer(NETWORKS[model], **stage1_params)
-    stage2_params = {k: v for k, v in params.items() if k in stage2_names}
-    if extra or checkpoint_dir is not None:
-        stage2_params["callbacks"] = extra + _checkpoints(checkpoint_dir, "stage2")
     clf = EEGVIDClassifier(
         NETWORKS[model],
         pretrain=stage1,
         grid_shape=grid_shape,
-        **{"lr": lr2, **common, **stage2_params},
+        **{"lr": lr2, **common, **stage2_extra},
     )
     # No standardisation step here: fitted on every training trial, it would see
     # the validation events that the estimator splits off inside fit (method §2).
     preprocessing = make_preprocessing(float(sfreq), standardize=False)
     return Pipeline([("preprocessing", preprocessing), ("classifier", clf)])
+
+
+def _stage_params(params: dict, checkpoint_dir) -> tuple[dict, dict]:
+    """Each stage's share of ``params``; callbacks: the given ones, then the stage's checkpoint."""
+    from ..classifier import EEGVIDClassifier
+    from ..pretrain import TLPPretrainer
+
+    names = set(TLPPretrainer().get_params()), set(EEGVIDClassifier().get_params())
+    unknown = sorted(set(params) - names[0] - names[1])
+    if unknown:
+        raise ValueError(f"Unknown estimator parameters {unknown}.")
+    extra = list(params.get("callbacks") or [])
+    stages = []
+    for stage, allowed in zip(("stage1", "stage2"), names, strict=True):
+        chosen = {k: v for k, v in params.items() if k in allowed and k != "callbacks"}
+        if extra or checkpoint_dir is not None:
+            chosen["callbacks"] = extra + _checkpoints(checkpoint_dir, stage)
+        stages.append(chosen)
+    return stages[0], stages[1]
 
 
 def _checkpoints(folder, stage: str) -> list:

@@ -28,3 +28,13 @@ class KillOnce(Callback):
         except FileNotFoundError:
             return
         os.kill(os.getpid(), signal.SIGKILL)
+
+
+class CtrlCOnce(KillOnce):
+    """Send Ctrl-C (SIGINT) to this process at epoch ``epoch``, once (while ``marker`` exists)."""
+
+    def on_epoch_end(self, net, **kwargs):  # noqa: D102
+        if len(net.history) != self.epoch or not Path(self.marker).exists():
+            return
+        Path(self.marker).unlink()
+        os.kill(os.getpid(), signal.SIGINT)

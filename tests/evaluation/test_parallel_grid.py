@@ -86,3 +86,22 @@ def test_a_dask_local_cluster_gives_the_serial_rows(tmp_path, serial):
             **GRID,
         )
     pd.testing.assert_frame_equal(_sorted(frame), serial)
+
+
+def test_ctrl_c_stops_the_grid_without_writing_a_cut_fit(tmp_path, serial):
+    from skeegvid.evaluation.driver import Interrupted
+
+    from ._faults import CtrlCOnce
+
+    marker = tmp_path / "ctrl-c-once"
+    marker.touch()
+    params = {"callbacks": [CtrlCOnce(str(marker), epoch=2)]}
+    kw = dict(out=tmp_path / "out", verbose=False, estimator_params=params, **GRID)
+    with pytest.raises(Interrupted):
+        run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", **kw)
+    # skorch would have ended that stage early and the cut fit's row would count: none here
+    csv = pd.read_csv(tmp_path / "out" / "results.csv", keep_default_na=False)
+    assert set(csv["model"]) == {"tsrl"}
+    assert any((tmp_path / "out" / "checkpoints").iterdir())
+    again = run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", **kw)
+    pd.testing.assert_frame_equal(_sorted(again), serial)
