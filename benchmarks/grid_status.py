@@ -372,8 +372,12 @@ def main() -> None:
             f" With the epoch times measured by `--measure` ({note}) instead: "
             f"{again['missing core-h (low)'].sum():.0f} to "
             f"{again['missing core-h (central)'].sum():.0f} single-thread hours "
-            f"(s/epoch: {'; '.join(again['cell'].str.split().str[2].unique())} = "
-            f"{'; '.join(again['s/epoch S1, S2'].unique())})."
+            "(s/epoch S1, S2: "
+            + "; ".join(
+                f"{cell.split()[2]} {times}"
+                for cell, times in zip(again["cell"][::3], again["s/epoch S1, S2"][::3])
+            )
+            + ")."
         )
     lines += [
         f"## Issue 33: the paper recipe, about {low:.0f} to {central:.0f} single-thread hours "
