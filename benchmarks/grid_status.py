@@ -26,7 +26,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from skeegvid.evaluation.results import _read_results, select_rows  # noqa: E402
+from skeegvid.evaluation.results import read_results, select_rows  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 POOLED, UNLABELED = "bciciv2b_pooled_cpu", "bciciv2b_pooled_cpu_unlabeled"
@@ -148,7 +148,7 @@ def _cells() -> list[tuple[str, str | tuple[str, ...], str, dict, list[int]]]:
 
 
 def _frames() -> dict[str, pd.DataFrame]:
-    return {p.parent.name: _read_results(p) for p in RESULTS.glob("*/results.csv")}
+    return {p.parent.name: read_results(p) for p in RESULTS.glob("*/results.csv")}
 
 
 def _fit_minutes(frames, model, pretrain, stage1_data, budget, protocol="pooled") -> float:
