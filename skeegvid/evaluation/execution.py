@@ -93,8 +93,8 @@ class FitTask:
 
 def _loaded(task: FitTask, data):
     """``(X, y, metadata, name)``: as sent, or a named dataset loaded once per worker."""
-    if isinstance(data, tuple):
-        return data
+    if isinstance(data, tuple | list):
+        return tuple(data)
     key = (task.name, str(getattr(data, "path", "")), task.subjects)
     if key not in _LOADED:
         _LOADED.clear()  # one dataset per worker at a time: the 2b export is large
@@ -252,7 +252,8 @@ class DaskExecutor(SerialExecutor):
     def put(self, data):
         """Scatter arrays to every worker once; a named dataset is loaded there."""
         if isinstance(data, tuple):
-            return self.client.scatter(data, broadcast=True, hash=False)
+            # one future for the whole tuple (a bare tuple would scatter its items)
+            return self.client.scatter([data], broadcast=True, hash=False)[0]
         return data
 
     def submit(self, func, *args):
