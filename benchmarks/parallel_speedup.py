@@ -30,11 +30,11 @@ from skeegvid.evaluation.results import KEY  # noqa: E402
 from skeegvid.evaluation.runner import run_benchmark  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "parallel_speedup"
-GRID = dict(models="eegnet", pretrain="both", seeds="0-3", max_epochs=8, patience=8, threads=1)
+GRID = dict(models="eegnet", pretrain="both", seeds="0-3", max_epochs=12, patience=12, threads=1)
 SAME = ["window_accuracy", "trial_accuracy", "stage1_epochs", "stage2_epochs"]
 
 
-def dataset(sfreq: float = 100.0, n_trials: int = 48, seed: int = 0) -> Bunch:
+def dataset(sfreq: float = 100.0, n_trials: int = 96, seed: int = 0) -> Bunch:
     """2 subjects x sessions 01T/02E, class = 12 Hz power on channel 0, 2-s trials."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(2 * sfreq)) / sfreq
@@ -59,26 +59,59 @@ def timed(n_jobs: int, folder: Path) -> tuple[float, pd.DataFrame]:
     return time.perf_counter() - start, frame
 
 
+def _import_torch(_):
+    import torch
+
+    import skeegvid.evaluation.execution  # noqa: F401
+
+    return torch.get_num_threads()
+
+
+def _warm(n_jobs: int) -> None:
+    """Start the worker pool and import torch there (once per call, not per fit)."""
+    from joblib.externals.loky import get_reusable_executor
+
+    pool = get_reusable_executor(max_workers=n_jobs, timeout=300)
+    list(pool.map(_import_torch, range(n_jobs)))
+
+
 def main() -> None:
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    fits: dict[int, list[float]] = {1: [], 2: []}
+    frames = {}
     with tempfile.TemporaryDirectory() as tmp:
-        serial_s, serial = timed(1, Path(tmp) / "serial")
-        parallel_s, parallel = timed(2, Path(tmp) / "parallel")
+        _warm(2)
+        # alternate the two, twice, so that a change of the other sessions' load hits both
+        for repeat in range(2):
+            for n_jobs in (1, 2):
+                wall, frame = timed(n_jobs, Path(tmp) / f"{n_jobs}-{repeat}")
+                walls[n_jobs].append(wall)
+                fits[n_jobs].append(float(frame[frame.subject == "all"]["fit_time"].sum()))
+                frames[n_jobs] = frame
+    serial_s, parallel_s = sum(walls[1]), sum(walls[2])
+    # the fits' own time over the wall time: about 1 serially, up to 2 when two overlap
+    overlap = {n: sum(fits[n]) / sum(walls[n]) for n in walls}
     cols = [*KEY, "subject", *SAME]
     same = (
-        serial.sort_values(cols)[cols]
+        frames[1]
+        .sort_values(cols)[cols]
         .reset_index(drop=True)
-        .equals(parallel.sort_values(cols)[cols].reset_index(drop=True))
+        .equals(frames[2].sort_values(cols)[cols].reset_index(drop=True))
     )
-    n_fits = len(serial[serial.subject == "all"])
+    n_fits = len(frames[1][frames[1].subject == "all"])
     prov = provenance(1)
+    load = os.getloadavg()
     result = {
-        "grid": {k: v for k, v in GRID.items()},
+        "grid": dict(GRID),
         "n_fits": n_fits,
         "serial_s": round(serial_s, 1),
         "n_jobs_2_s": round(parallel_s, 1),
         "ratio": round(parallel_s / serial_s, 3),
+        "serial_runs_s": [round(v, 1) for v in walls[1]],
+        "n_jobs_2_runs_s": [round(v, 1) for v in walls[2]],
+        "fit_time_over_wall": {str(n): round(v, 2) for n, v in overlap.items()},
         "same_rows": bool(same),
-        "load_average_at_end": os.getloadavg(),
+        "load_average_at_end": load,
         "note": "the machine's 2 cores were shared with other sessions during the run",
         **prov,
     }
@@ -87,17 +120,24 @@ def main() -> None:
     OUT.with_suffix(".md").write_text(
         "# `--n-jobs 2` against serial, one grid, one run\n\n"
         f"Grid: {n_fits} fits (EEGNet x plain/Stage 1 x seeds 0-3, pooled, synthetic 2-subject "
-        "data, max_epochs 8, 1 torch thread per fit), written by "
-        "`nice -n 10 python benchmarks/parallel_speedup.py`.\n\n"
-        "| run | wall time (s) |\n|---|---|\n"
-        f"| serial | {serial_s:.1f} |\n| `--n-jobs 2` | {parallel_s:.1f} |\n\n"
+        f"data, 96 trials per session, max_epochs {GRID['max_epochs']}, 1 torch thread per "
+        "fit), written by `nice -n 10 python benchmarks/parallel_speedup.py`. Each is run "
+        "twice, alternating (serial, `--n-jobs 2`, serial, `--n-jobs 2`), after the worker "
+        "pool has started; the times are the sums of both.\n\n"
+        "| run | wall time (s) | fits' own time / wall time |\n|---|---|---|\n"
+        f"| serial | {serial_s:.1f} | {overlap[1]:.2f} |\n"
+        f"| `--n-jobs 2` | {parallel_s:.1f} | {overlap[2]:.2f} |\n\n"
         f"Ratio `--n-jobs 2` / serial: **{parallel_s / serial_s:.2f}** (goal: at most 0.6 on 2 "
         f"cores). Same rows: {same}. {prov['machine']['cpu_count']} cores, **shared with other "
         f"sessions** during the run (load average at its end: "
-        f"{', '.join(f'{v:.1f}' for v in os.getloadavg())}): their load changed during the "
-        "two runs, so the ratio is noisy.\n"
+        f"{', '.join(f'{v:.1f}' for v in load)}): their load changed during the runs, so the "
+        "ratio is noisy. The fits' own time over the wall time shows how far the fits "
+        "overlapped (1 serially, up to 2 with two workers), whatever CPU share they got; "
+        "under `nice -n 10` they get only the cycles the other sessions leave, so on cores "
+        "those keep busy two workers cannot run faster than one.\n"
     )
     print(json.dumps({k: result[k] for k in ("serial_s", "n_jobs_2_s", "ratio", "same_rows")}))
+    print(json.dumps(result["fit_time_over_wall"]))
 
 
 if __name__ == "__main__":

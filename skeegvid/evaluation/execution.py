@@ -210,7 +210,7 @@ class ProcessExecutor(SerialExecutor):
         from joblib.externals.loky import get_reusable_executor
 
         # a pool broken by a dead worker is replaced by a fresh one here
-        self._current = get_reusable_executor(max_workers=self.capacity, timeout=300)
+        self._current = get_reusable_executor(max_workers=self.capacity, timeout=3600)
         return self._current
 
     def submit(self, func, *args) -> cf.Future:
