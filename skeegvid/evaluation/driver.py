@@ -84,6 +84,7 @@ class Grid:
     max_epochs: int
     patience: int
     device: str
+    pretrain: str = "both"
     fit_params: dict = field(default_factory=dict)
     threads: int | None = None
     deadline: datetime | None = None
@@ -111,6 +112,7 @@ class Grid:
             "dataset": self.name,
             "protocol": self.protocol,
             "models": self.models,
+            "pretrain": self.pretrain,
             "seeds": self.seeds,
             "budget": self.budget,
             "max_epochs": self.max_epochs,

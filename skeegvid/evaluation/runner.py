@@ -216,7 +216,7 @@ def _run(dataset, protocol, out, verbose, n_jobs, scheduler, **options) -> pd.Da
             folds = sorted(pd.unique(meta["subject"]).tolist())
         grid.subjects = None if protocol == "loso" or subjects is None else tuple(subjects)
         _log_invocation(out / "invocations.jsonl", grid.record())
-        plan = list(plan_runs(grid.models, options["pretrain"], grid.seeds, *grid.axes, folds))
+        plan = list(plan_runs(grid.models, grid.pretrain, grid.seeds, *grid.axes, folds))
         executor = make_executor(n_jobs, scheduler)
         try:
             # workers load a named dataset themselves; arrays travel with the tasks
@@ -264,6 +264,7 @@ def _grid(protocol: str, **options) -> Grid:
         max_epochs=int(options["max_epochs"] or BUDGETS[budget]["max_epochs"]),
         patience=int(options["patience"] or BUDGETS[budget]["patience"]),
         device=options["device"],
+        pretrain=options["pretrain"],
         fit_params={**epoch_log, **(options["estimator_params"] or {})},
         threads=options["threads"],
         deadline=deadline,
