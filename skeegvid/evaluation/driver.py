@@ -207,6 +207,9 @@ class _State:
         self.epochs = _tlp_epochs(frame)  # Stage 1 run key -> its two stages' epochs
         self.failed: set = set()
         self.not_started = 0
+        self.numbered = 0  # runs given a number in the log so far
+        self.done, self.total = 0, len(todo)  # fits written; fits this call will run
+        self.began = time.perf_counter()
         self.grid = grid
 
     def start(self, run: Run) -> str | dict:
@@ -247,8 +250,14 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
     )
     state = _State(grid, todo, frame, executor.capacity > 1)
     handle = executor.put(data)
+    # a bar on a terminal; in a log file, each fit's line says how many are done and left
     bar = tqdm(
-        total=len(todo), disable=not verbose, file=sys.stderr, unit="fit", smoothing=0, leave=False
+        total=len(todo),
+        disable=not (verbose and sys.stderr.isatty()),
+        file=sys.stderr,
+        unit="fit",
+        smoothing=0,
+        leave=False,
     )
     try:
         with _ctrl_c_aborts():
@@ -272,8 +281,17 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
         )
 
 
-def _drop(bar) -> None:
-    """A run that will not run this time leaves the bar's total."""
+def _eta(state: _State) -> str:
+    """``"; 3 of 10 fits done, about 2.1 h left"``: the time left from the finished fits."""
+    done, total = state.done, state.total
+    left = (time.perf_counter() - state.began) / done * (total - done)
+    when = f"{left / 3600:.1f} h" if left >= 3600 else f"{left / 60:.0f} min"
+    return f"; {done} of {total} fits done" + (f", about {when} left" if total > done else "")
+
+
+def _drop(state: _State, bar) -> None:
+    """A run that will not run this time leaves the count (and the bar's total)."""
+    state.total -= 1
     bar.total = max(bar.total - 1, bar.n)
     bar.refresh()
 
@@ -288,11 +306,11 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
             i += 1
             continue
         state.queue.pop(i)
-        number = n_todo - len(state.queue) - len(state.inflight)
-        label = f"[{number}/{n_todo}] {grid.protocol} {run.label()}"
+        state.numbered += 1
+        label = f"[{state.numbered}/{n_todo}] {grid.protocol} {run.label()}"
         if caps == "skip":
             grid.log(f"{label}: skipped, its paired Stage 1 run is not in {grid.csv} yet.")
-            _drop(bar)
+            _drop(state, bar)
             continue
         arm = {"model": run.model, "pretrain": run.arm.value, "stage1_data": run.stage1_data}
         why = (
@@ -311,7 +329,7 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
         if why:
             grid.log(f"{label}: not started ({why}).")
             state.not_started += 1
-            _drop(bar)
+            _drop(state, bar)
             continue
         if run.arm is Arm.MATCHED:
             label += f" ({caps['max_epochs']} epochs)"
@@ -348,17 +366,18 @@ def _collect(state: _State, future, bar) -> None:
         with open(grid.out / "errors.log", "a") as fh:
             fh.write(f"{label}\n{''.join(traceback.format_exception(err))}\n")
         grid.log(f"{label}\n    FAILED ({type(err).__name__}: {err}); logged to errors.log")
-        _drop(bar)
+        _drop(state, bar)
         return
     rows = _rows(grid, run, caps, rows, prov)
     if run.arm is Arm.TLP:
         first = rows.iloc[0]
         state.epochs[grid.key(run)] = int(first["stage1_epochs"]) + int(first["stage2_epochs"])
+    state.done += 1
     if not _append(grid.csv, rows):
         grid.log(f"    {grid.csv} already holds {label}: not appended")
     else:
         # with fits running side by side, say which one this is
         prefix = f"{label}\n" if state.parallel else ""
-        grid.log(prefix + _summary(rows, time.perf_counter() - start))
+        grid.log(prefix + _summary(rows, time.perf_counter() - start) + _eta(state))
     shutil.rmtree(grid.checkpoint_dir(run), ignore_errors=True)
     bar.update(1)
