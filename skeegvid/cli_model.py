@@ -216,7 +216,7 @@ def add_model_parsers(subparsers) -> None:
 
     p = subparsers.add_parser(
         "fit",
-        help="fit a model on labelled trials and save it (safe format, no pickle)",
+        help="Fit a model on labelled trials and save it (safe format, no pickle).",
         description=(
             "Fit one network, with Stage 1 (the default) or without (--no-pretrain), on "
             "labelled trials, and save it with skeegvid.persistence.save for 'skeegvid "
@@ -247,7 +247,7 @@ def add_model_parsers(subparsers) -> None:
 
     p = subparsers.add_parser(
         "predict",
-        help="apply a saved model to trials; one CSV row per trial",
+        help="Apply a saved model to trials: one CSV row per trial.",
         description=(
             "Load a model written by 'skeegvid fit' (or skeegvid.persistence.save) and print "
             "or write one CSV row per trial: the predicted class and each class's "

@@ -24,7 +24,7 @@ def add_moabb_pipelines_parser(subparsers) -> argparse.ArgumentParser:
     """
     p = subparsers.add_parser(
         "moabb-pipelines",
-        help="print the folder of pipelines for moabb.benchmark, or copy it for editing",
+        help="Print the folder of pipelines for moabb.benchmark, or copy it for editing.",
         description=(
             "Print the folder of skeegvid's pipeline files for moabb.benchmark(pipelines=...), "
             "or copy them to DIR for editing. Their epoch budget is read from "
