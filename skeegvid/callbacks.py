@@ -32,7 +32,7 @@ import numpy as np
 import torch
 from skorch.callbacks import Callback
 
-__all__ = ["EMAUpdate", "SelectionScore", "TrainingCheckpoint"]
+__all__ = ["CriterionOptions", "EMAUpdate", "SelectionScore", "TrainingCheckpoint"]
 
 _FORMAT = 1
 
@@ -100,7 +100,8 @@ class SelectionScore(Callback):
     Parameters
     ----------
     score : callable
-        ``score(terms: dict[str, float]) -> float`` (lower is better), e.g.
+        ``score(terms: dict[str, float]) -> float`` (lower is better); ``terms``
+        holds the epoch's ``<term>`` and the first epoch's ``start_<term>``, e.g.
         :meth:`skeegvid.nn.objectives.Stage1Criterion.selection_score` of the
         criterion class bound to the fit's weights.
     terms : list of str
@@ -123,9 +124,65 @@ class SelectionScore(Callback):
         **kwargs
             skorch's callback arguments (unused).
         """
-        row = net.history[-1]
+        row, first = net.history[-1], net.history[0]
         values = {t: row.get(f"{self.prefix}_{t}") for t in self.terms}
+        # the first epoch's terms too, for rules that watch a term rise (read from the
+        # history, so a resumed fit sees the same values)
+        values.update({f"start_{t}": first.get(f"{self.prefix}_{t}") for t in self.terms})
         net.history.record(f"{self.prefix}_selection", float(self.score(values)))
+
+
+class CriterionOptions(Callback):
+    """Set options of the fit's criterion when training begins.
+
+    For the criterion's options that no estimator parameter reaches, e.g.
+    ``label_smoothing`` of :class:`~skeegvid.nn.objectives.Stage1Criterion`
+    and :class:`~skeegvid.nn.objectives.Stage2Criterion`, or Stage 1's
+    ``selection_cls_weight`` / ``selection_cls_rise``. When an option's name
+    starts with ``selection_``, the fit's :class:`SelectionScore` callbacks
+    then score with this criterion (built with the same weights as theirs).
+
+    Parameters
+    ----------
+    **options
+        Attribute names of the criterion and their values.
+
+    Raises
+    ------
+    ValueError
+        When training begins, if the criterion has no such attribute.
+    """
+
+    def __init__(self, **options):
+        self.options = options
+
+    def get_params(self, deep: bool = True) -> dict:  # noqa: D102 - skorch API
+        return dict(self.options)
+
+    def set_params(self, **params) -> CriterionOptions:  # noqa: D102 - skorch API
+        self.options.update(params)
+        return self
+
+    def on_train_begin(self, net, **kwargs) -> None:
+        """Set the options on ``net.criterion_``.
+
+        Parameters
+        ----------
+        net : skorch.NeuralNet
+            The network being trained.
+        **kwargs
+            skorch's callback arguments (unused).
+        """
+        criterion = net.criterion_
+        unknown = sorted(k for k in self.options if not hasattr(criterion, k))
+        if unknown:
+            raise ValueError(f"{type(criterion).__name__} has no option {', '.join(unknown)}.")
+        for name, value in self.options.items():
+            setattr(criterion, name, value)
+        if any(k.startswith("selection_") for k in self.options):
+            for _, cb in net.callbacks_:
+                if isinstance(cb, SelectionScore):
+                    cb.score = criterion.selection_score
 
 
 class TrainingCheckpoint(Callback):

@@ -66,6 +66,10 @@ class IntentTransformer(nn.Module):
         Width of the feed-forward layers; ``2 * latent_dim`` by default.
     dropout : float, default=0.1
         Dropout in the Transformer layers.
+    aux_dropout : float, default=0.0
+        Dropout on ``c`` before the auxiliary head only (``c`` itself is
+        returned undropped, so the predictor and the decoder are unaffected):
+        a regulariser of the weak label guidance. 0 is the paper's branch.
 
     Notes
     -----
@@ -83,6 +87,7 @@ class IntentTransformer(nn.Module):
         n_layers: int = 2,
         dim_feedforward: int | None = None,
         dropout: float = 0.1,
+        aux_dropout: float = 0.0,
     ) -> None:
         super().__init__()
         if latent_dim < 1 or n_history < 1 or n_layers < 1:
@@ -94,6 +99,8 @@ class IntentTransformer(nn.Module):
             raise ValueError(f"n_heads={n_heads} must divide latent_dim={latent_dim}.")
         if n_outputs is not None and n_outputs < 0:
             raise ValueError(f"n_outputs must be None or >= 0, got {n_outputs}.")
+        if not 0.0 <= aux_dropout < 1.0:
+            raise ValueError(f"aux_dropout must be in [0, 1), got {aux_dropout}.")
         self.latent_dim = latent_dim
         self.n_outputs = n_outputs
         self.n_history = n_history
@@ -114,6 +121,8 @@ class IntentTransformer(nn.Module):
         self.transformer = nn.TransformerEncoder(layer, n_layers, enable_nested_tensor=False)
         self.norm = nn.LayerNorm(latent_dim)
         self.aux_head = nn.Linear(latent_dim, n_outputs) if n_outputs else None
+        # no module at 0: the paper's branch keeps its exact module tree
+        self.aux_dropout = nn.Dropout(aux_dropout) if aux_dropout else None
 
     def forward(self, history: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Return the intention vector and the auxiliary logits.
@@ -142,5 +151,7 @@ class IntentTransformer(nn.Module):
         x = torch.cat([summary, tokens], dim=1)
         x = self.transformer(x, mask=intent_attention_mask(n_tokens, device=x.device))
         c = self.norm(x[:, 0])
-        aux_logits = self.aux_head(c) if self.aux_head is not None else None
-        return c, aux_logits
+        if self.aux_head is None:
+            return c, None
+        drop = getattr(self, "aux_dropout", None)  # modules pickled before it existed
+        return c, self.aux_head(drop(c) if drop is not None else c)

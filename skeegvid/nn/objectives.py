@@ -40,6 +40,24 @@ STAGE1_TERMS = [
 UNLABELED_TERMS = [t for t in STAGE1_TERMS if t not in ("cls", "aux_acc")]
 
 
+def _check_smoothing(value: float) -> float:
+    if not 0.0 <= float(value) < 1.0:
+        raise ValueError(f"label_smoothing must be in [0, 1), got {value!r}.")
+    return float(value)
+
+
+def _smoothed_ce(criterion: nn.Module, logits, y, ce: torch.Tensor) -> torch.Tensor:
+    """The CE to optimise: label-smoothed in training mode, else ``ce`` itself.
+
+    skorch puts the criterion in eval mode for validation, so the validation
+    loss stays the plain CE whatever the smoothing.
+    """
+    smoothing = getattr(criterion, "label_smoothing", 0.0)  # criteria pickled before it
+    if not (smoothing and criterion.training):
+        return ce
+    return F.cross_entropy(logits, y, label_smoothing=smoothing)
+
+
 class Stage1Criterion(nn.Module):
     """``L_S1 = l_latent * MSE + l_cos * (1 - cos) + l_var * V + l_cov * R + lambda_cls * CE``.
 
@@ -65,6 +83,17 @@ class Stage1Criterion(nn.Module):
     lambda_var, lambda_cov : float, default=0.0
         Weights of the variance hinge and the decorrelation term (the
         estimators set their own defaults).
+    label_smoothing : float, default=0.0
+        Label smoothing of the optimised weak-guidance CE, in training mode
+        only; the logged ``cls`` and the validation loss stay the plain CE.
+        0 is the paper's objective.
+    selection_cls_weight : float, optional
+        Weight of the validation ``cls`` in :meth:`selection_score`; None (the
+        default) uses ``lambda_cls``, the paper's objective.
+    selection_cls_rise : float, default=0.0
+        Penalty per unit of validation ``cls`` above its first epoch's value in
+        :meth:`selection_score` (so an intent head that memorises the training
+        labels loses the checkpoint); 0 is the plain objective.
     """
 
     def __init__(
@@ -74,6 +103,9 @@ class Stage1Criterion(nn.Module):
         lambda_cls: float = 0.1,
         lambda_var: float = 0.0,
         lambda_cov: float = 0.0,
+        label_smoothing: float = 0.0,
+        selection_cls_weight: float | None = None,
+        selection_cls_rise: float = 0.0,
     ):
         super().__init__()
         self.lambda_latent = lambda_latent
@@ -81,6 +113,9 @@ class Stage1Criterion(nn.Module):
         self.lambda_cls = lambda_cls
         self.lambda_var = lambda_var
         self.lambda_cov = lambda_cov
+        self.label_smoothing = _check_smoothing(label_smoothing)
+        self.selection_cls_weight = selection_cls_weight
+        self.selection_cls_rise = selection_cls_rise
 
     def forward(self, out: dict, y: torch.Tensor) -> dict:
         """Compute the loss and its terms."""
@@ -115,7 +150,7 @@ class Stage1Criterion(nn.Module):
             result["cls"] = ce.detach()
             result["aux_acc"] = (aux.argmax(1) == y).float().mean()
             if self.lambda_cls:
-                total = total + self.lambda_cls * ce
+                total = total + self.lambda_cls * _smoothed_ce(self, aux, y, ce)
         result["loss"] = total
         return result
 
@@ -127,11 +162,16 @@ class Stage1Criterion(nn.Module):
         across epochs whatever the EMA target's scale, and high when the
         targets collapse (their variance goes to 0), where the raw MSE is low.
 
+        ``selection_cls_weight`` replaces ``lambda_cls`` as the weight of the
+        ``cls`` term, and ``selection_cls_rise`` adds a penalty on the rise of
+        ``cls`` above ``start_cls``, its first epoch's value.
+
         Parameters
         ----------
         terms : dict
-            Epoch means of the terms (keys as in :meth:`forward`'s result);
-            missing terms count as 0.
+            Epoch means of the terms (keys as in :meth:`forward`'s result),
+            and optionally ``start_<term>``, the first epoch's (written by
+            :class:`~skeegvid.callbacks.SelectionScore`); missing terms count as 0.
 
         Returns
         -------
@@ -141,7 +181,13 @@ class Stage1Criterion(nn.Module):
         get = lambda key: float(terms.get(key, 0.0) or 0.0)  # noqa: E731
         score = self.lambda_latent * get("latent_nmse") + self.lambda_cos * get("latent_cos")
         score += self.lambda_var * get("latent_var") + self.lambda_cov * get("latent_cov")
-        return score + self.lambda_cls * get("cls")
+        # getattr: criteria pickled before these options existed
+        weight = getattr(self, "selection_cls_weight", None)
+        score += (self.lambda_cls if weight is None else weight) * get("cls")
+        rise = getattr(self, "selection_cls_rise", 0.0)
+        if rise and terms.get("start_cls") is not None:
+            score += rise * max(0.0, get("cls") - get("start_cls"))
+        return score
 
 
 class Stage2Criterion(nn.Module):
@@ -156,6 +202,10 @@ class Stage2Criterion(nn.Module):
         Used only when the module returns the Stage 1 prediction and its
         target (the EEG-VID path, in training).
     grid_shape : (int, int), optional
+    label_smoothing : float, default=0.0
+        Label smoothing of the optimised CE, in training mode only; the logged
+        ``ce`` and the validation loss (what early stopping watches) stay the
+        plain CE. 0 is the paper's objective.
     """
 
     def __init__(
@@ -164,18 +214,20 @@ class Stage2Criterion(nn.Module):
         lambda_coord: float = 0.1,
         lambda_keep: float = 0.03,
         grid_shape: tuple[int, int] | None = None,
+        label_smoothing: float = 0.0,
     ):
         super().__init__()
         self.lambda_ce = lambda_ce
         self.lambda_coord = lambda_coord
         self.lambda_keep = lambda_keep
         self.grid_shape = grid_shape
+        self.label_smoothing = _check_smoothing(label_smoothing)
 
     def forward(self, out: dict, y: torch.Tensor) -> dict:
         """Compute the loss and its terms."""
         logits = out["logits"]
         ce = F.cross_entropy(logits, y)
-        total = self.lambda_ce * ce
+        total = self.lambda_ce * _smoothed_ce(self, logits, y, ce)
         result = {"ce": ce.detach(), "acc": (logits.argmax(1) == y).float().mean()}
         if self.grid_shape is not None:
             coord = coordinate_loss(logits, y, self.grid_shape)
