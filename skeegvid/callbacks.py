@@ -156,10 +156,32 @@ class CriterionOptions(Callback):
     def __init__(self, **options):
         self.options = options
 
-    def get_params(self, deep: bool = True) -> dict:  # noqa: D102 - skorch API
+    def get_params(self, deep: bool = True) -> dict:
+        """The options (what ``clone`` rebuilds the callback from).
+
+        Parameters
+        ----------
+        deep : bool, default=True
+            Unused (no nested objects).
+
+        Returns
+        -------
+        dict
+        """
         return dict(self.options)
 
-    def set_params(self, **params) -> CriterionOptions:  # noqa: D102 - skorch API
+    def set_params(self, **params) -> CriterionOptions:
+        """Add or change options.
+
+        Parameters
+        ----------
+        **params
+            Attribute names of the criterion and their values.
+
+        Returns
+        -------
+        self : CriterionOptions
+        """
         self.options.update(params)
         return self
 
