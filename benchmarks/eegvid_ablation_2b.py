@@ -1,0 +1,264 @@
+"""Regularisation ablation of EEG-VID on pooled BCI IV-2b, judged on the validation split.
+
+For each option set (:data:`OPTION_SETS`), seed and arm (with Stage 1, ``yes``;
+without, ``no``), fits the benchmark's Pipeline
+(:func:`skeegvid.evaluation.grid.make_estimator`, the budget's epochs, patience
+and learning rates) on the training sessions (01T–03T) of ``--subjects`` and
+records, per stage, the VALIDATION-split curves (the events each estimator holds
+out of the training sessions) and the restored epoch. The choice of settings is
+made on those columns only. The evaluation sessions' window and trial accuracy
+are recorded in a separate table, for the final report, never to choose.
+
+Option sets that change Stage 1 only (intent dropout, the Stage 1 selection
+rule) leave the ``no`` arm unchanged: their ``no`` rows are not run (the
+``paper`` row is that arm). Rows are keyed by option set, arm, seed, budget,
+subjects and epoch cap; a rerun skips the rows already in the JSON file
+(resumable), and ``--force`` reruns them::
+
+    python benchmarks/eegvid_ablation_2b.py --budget cpu --seeds 0 1 2 \\
+        --options paper intent_drop smooth select_cls select_rise decoder_drop augment
+
+Writes ``<out>/<name>.{json,md}`` (default ``benchmarks/results/eegvid_ablation_2b``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+#: Option sets. Keys: ``stage1`` / ``stage2`` (estimator parameters of the
+#: TLPPretrainer / EEGVIDClassifier), ``stage1_criterion`` / ``stage2_criterion``
+#: (criterion options, applied with skeegvid.callbacks.CriterionOptions),
+#: ``module_kwargs`` (the EEG-VID encoder, both stages) and ``augment``
+#: (braindecode transforms as (name, kwargs), both stages' training batches).
+OPTION_SETS: dict[str, dict] = {
+    "paper": {},
+    # the intent branch: more dropout in its Transformer, and before its aux head
+    "intent_drop": {"stage1": {"intent_kwargs": {"dropout": 0.3, "aux_dropout": 0.5}}},
+    "smooth": {
+        "stage1_criterion": {"label_smoothing": 0.2},
+        "stage2_criterion": {"label_smoothing": 0.1},
+    },
+    # Stage 1 checkpoint rules that see the validation CE
+    "select_cls": {"stage1_criterion": {"selection_cls_weight": 1.0}},
+    "select_rise": {"stage1_criterion": {"selection_cls_rise": 10.0}},
+    # the encoder's dropout (Transformer and fusion) and the decoder's
+    "decoder_drop": {"module_kwargs": {"dropout": 0.3}, "stage2": {"decoder_dropout": 0.5}},
+    "augment": {
+        "augment": [
+            ["FTSurrogate", {"probability": 0.5, "phase_noise_magnitude": 0.5}],
+            ["ChannelsDropout", {"probability": 0.5, "p_drop": 0.2}],
+            ["SmoothTimeMask", {"probability": 0.5, "mask_len_samples": 50}],
+        ]
+    },
+}
+STAGE1_KEYS = ["valid_loss", "valid_selection", "train_cls", "valid_cls", "valid_aux_acc",
+               "valid_latent_nmse"]  # fmt: skip
+STAGE2_KEYS = ["train_ce", "valid_ce", "train_acc", "valid_acc"]
+STAGE2_OPTIONS = ("stage2", "stage2_criterion", "module_kwargs", "augment")
+
+
+def _curves(history, keys) -> dict[str, list[float | None]]:
+    present = [k for k in keys if k in history[0]]
+    return {k: [None if r.get(k) is None else float(r[k]) for r in history] for k in present}
+
+
+def _transforms(specs, seed: int) -> list:
+    import braindecode.augmentation as aug
+
+    return [getattr(aug, name)(**kwargs, random_state=seed) for name, kwargs in specs]
+
+
+def _callbacks(options: dict, stage: str, seed: int) -> list:
+    from skeegvid.callbacks import CriterionOptions
+    from skeegvid.nn.augment import AugmentBatches
+
+    out = []
+    if options.get(f"{stage}_criterion"):
+        out.append(CriterionOptions(**options[f"{stage}_criterion"]))
+    if options.get("augment"):
+        out.append(AugmentBatches(_transforms(options["augment"], seed)))
+    return out
+
+
+def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None):
+    """The Pipeline of one row: the benchmark's, with the option set applied."""
+    from skeegvid.evaluation.grid import make_estimator
+
+    options = OPTION_SETS[name]
+    pipe = make_estimator(
+        "eegvid",
+        pretrain=arm == "yes",
+        seed=seed,
+        sfreq=250.0,
+        budget=budget,
+        max_epochs=max_epochs,
+    )
+    params = {f"classifier__{k}": v for k, v in options.get("stage2", {}).items()}
+    params["classifier__callbacks"] = _callbacks(options, "stage2", seed) or None
+    if options.get("module_kwargs"):
+        params["classifier__module_kwargs"] = options["module_kwargs"]
+    if arm == "yes":
+        pre = "classifier__pretrain__"
+        params.update({pre + k: v for k, v in options.get("stage1", {}).items()})
+        params[pre + "callbacks"] = _callbacks(options, "stage1", seed) or None
+        if options.get("module_kwargs"):
+            params[pre + "module_kwargs"] = options["module_kwargs"]
+    return pipe.set_params(**params)
+
+
+def _at(curves: dict, key: str, epoch: int):
+    values = curves.get(key)
+    return None if not values else values[epoch - 1]
+
+
+def run_row(name, arm, seed, args, X, y, train) -> dict:
+    """Fit one row; return its record (validation curves first, test accuracy apart)."""
+    est = build(name, arm, seed, args.budget, args.max_epochs)
+    start = time.perf_counter()
+    est.fit(X[train], y[train])
+    fit_time = time.perf_counter() - start
+    clf = est[-1]
+    s2 = {"n_epochs": clf.n_epochs_, "selected_epoch": clf.selected_epoch_}
+    s2["curves"] = _curves(clf.history_, STAGE2_KEYS)
+    row = {"options": name, "settings": OPTION_SETS[name], "arm": arm, "seed": seed,
+           "budget": args.budget, "subjects": args.subjects or "all",
+           "max_epochs": args.max_epochs, "fit_time_s": fit_time, "stage2": s2}  # fmt: skip
+    row["valid_acc"] = _at(s2["curves"], "valid_acc", s2["selected_epoch"])
+    row["valid_ce"] = _at(s2["curves"], "valid_ce", s2["selected_epoch"])
+    if clf.pretrainer_ is not None:
+        pre = clf.pretrainer_
+        s1 = {"n_epochs": pre.n_epochs_, "selected_epoch": pre.selected_epoch_}
+        s1["curves"] = _curves(pre.history_, STAGE1_KEYS)
+        row["stage1"] = s1
+    # recorded for the final numbers only: never read to choose an option set
+    trial_pred, window_pred, window_trial = clf.predict_with_windows(est[:-1].transform(X[~train]))
+    y_test = np.asarray(y[~train])
+    row["test_window_accuracy"] = float(np.mean(window_pred == y_test[window_trial]))
+    row["test_trial_accuracy"] = float(np.mean(trial_pred == y_test))
+    return row
+
+
+def _key(row_or_args, name=None, arm=None, seed=None) -> str:
+    if name is None:
+        r = row_or_args
+        return json.dumps([r["options"], r["arm"], r["seed"], r["budget"], r["subjects"],
+                           r["max_epochs"]])  # fmt: skip
+    a = row_or_args
+    return json.dumps([name, arm, seed, a.budget, a.subjects or "all", a.max_epochs])
+
+
+def _fmt(value, pct=False) -> str:
+    if value is None:
+        return "–"
+    return f"{100 * value:.1f}" if pct else f"{value:.3f}"
+
+
+def markdown(rows: list[dict], command: str, note: str = "") -> str:
+    """The ablation tables: validation (to choose), then the evaluation sessions (to report)."""
+    lines = ["# EEG-VID regularisation ablation, pooled BCI IV-2b", ""]
+    if note:
+        lines += [note, ""]
+    lines += [f"Command: `{command}`", "", "Option sets:", ""]
+    for name in dict.fromkeys(r["options"] for r in rows):
+        lines.append(f"- `{name}`: `{json.dumps(OPTION_SETS.get(name, {}))}`")
+    lines += [
+        "",
+        "## Validation split (choose on this)",
+        "",
+        "Stage 1 `valid_cls`: first epoch → restored epoch. Stage 2 valid CE and window "
+        "accuracy at its restored epoch; Δ acc is against `paper` at the same arm and seed.",
+        "",
+        "| options | arm | seed | S1 restored / run | S1 valid cls | S2 restored / run "
+        "| S2 valid CE | S2 valid acc % | Δ acc vs paper | fit s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    base = {(r["arm"], r["seed"], r["budget"]): r for r in rows if r["options"] == "paper"}
+    for r in rows:
+        s1 = r.get("stage1")
+        if s1:
+            cls = s1["curves"].get("valid_cls") or [None]
+            s1_txt = f"{s1['selected_epoch']} / {s1['n_epochs']}"
+            cls_txt = f"{_fmt(cls[0])} → {_fmt(cls[s1['selected_epoch'] - 1])}"
+        else:
+            s1_txt = cls_txt = "–"
+        ref = base.get((r["arm"], r["seed"], r["budget"]))
+        delta = None if ref is None or r["valid_acc"] is None else r["valid_acc"] - ref["valid_acc"]
+        s2 = r["stage2"]
+        lines.append(
+            f"| {r['options']} | {r['arm']} | {r['seed']} | {s1_txt} | {cls_txt} "
+            f"| {s2['selected_epoch']} / {s2['n_epochs']} | {_fmt(r['valid_ce'])} "
+            f"| {_fmt(r['valid_acc'], True)} | {_fmt(delta, True)} | {r['fit_time_s']:.0f} |"
+        )
+    lines += [
+        "",
+        "## Evaluation sessions (recorded for the final report; not for choosing)",
+        "",
+        "| options | arm | seed | window % | trial % |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['options']} | {r['arm']} | {r['seed']} | "
+            f"{_fmt(r['test_window_accuracy'], True)} | {_fmt(r['test_trial_accuracy'], True)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> Path:
+    from skeegvid.datasets import BCIIV2bLocal
+    from skeegvid.evaluation.data import load_dataset, split_sessions
+    from skeegvid.evaluation.grid import BUDGETS
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--options", nargs="+", default=list(OPTION_SETS), choices=OPTION_SETS)
+    parser.add_argument("--arms", nargs="+", default=["yes", "no"], choices=["yes", "no"])
+    parser.add_argument("--budget", default="cpu", choices=sorted(BUDGETS))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--subjects", type=int, nargs="+", default=None, help="default: all nine")
+    parser.add_argument("--max-epochs", type=int, default=None, help="override the budget's")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--data", default=None, help="BCI IV-2b folder (default: SKEEGVID_DATA)")
+    parser.add_argument("--out", default="benchmarks/results")
+    parser.add_argument("--name", default="eegvid_ablation_2b", help="file stem of the results")
+    parser.add_argument("--note", default="", help="a line under the title (e.g. 'smoke size')")
+    parser.add_argument("--force", action="store_true", help="rerun rows already done")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    warnings.filterwarnings("ignore", category=FutureWarning)
+    command = "python benchmarks/eegvid_ablation_2b.py " + " ".join(argv or [])
+
+    stem = Path(args.out) / args.name
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    path = stem.with_suffix(".json")
+    rows = json.loads(path.read_text())["rows"] if path.exists() else []
+    done = {_key(r) for r in rows}
+    plan = [(n, a, s) for s in args.seeds for n in args.options for a in args.arms
+            if not (a == "no" and n != "paper" and not any(k in OPTION_SETS[n]
+                                                           for k in STAGE2_OPTIONS))]  # fmt: skip
+    todo = [p for p in plan if args.force or _key(args, *p) not in done]
+    print(f"{len(plan)} rows planned, {len(plan) - len(todo)} done, {len(todo)} to run")
+    if todo:
+        dataset = BCIIV2bLocal(path=args.data)
+        X, y, metadata, _ = load_dataset(dataset, subjects=args.subjects)
+        train = split_sessions(metadata, dataset)
+    for name, arm, seed in todo:
+        print(f"-- {name} arm={arm} seed={seed}", flush=True)
+        row = run_row(name, arm, seed, args, X, y, train)
+        rows = [r for r in rows if _key(r) != _key(row)] + [row]
+        path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
+        stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
+        print(f"   S2 valid acc {_fmt(row['valid_acc'], True)} % ({row['fit_time_s']:.0f} s)")
+    if rows:
+        stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
+    return stem
+
+
+if __name__ == "__main__":
+    main()
