@@ -87,7 +87,7 @@ def _callbacks(options: dict, stage: str, seed: int) -> list:
     return out
 
 
-def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None):
+def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, device: str = "cpu"):
     """The Pipeline of one row: the benchmark's, with the option set applied."""
     from skeegvid.evaluation.grid import make_estimator
 
@@ -99,6 +99,7 @@ def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None):
         sfreq=250.0,
         budget=budget,
         max_epochs=max_epochs,
+        device=device,
     )
     params = {f"classifier__{k}": v for k, v in options.get("stage2", {}).items()}
     params["classifier__callbacks"] = _callbacks(options, "stage2", seed) or None
@@ -120,7 +121,7 @@ def _at(curves: dict, key: str, epoch: int):
 
 def run_row(name, arm, seed, args, X, y, train) -> dict:
     """Fit one row; return its record (validation curves first, test accuracy apart)."""
-    est = build(name, arm, seed, args.budget, args.max_epochs)
+    est = build(name, arm, seed, args.budget, args.max_epochs, args.device)
     start = time.perf_counter()
     est.fit(X[train], y[train])
     fit_time = time.perf_counter() - start
@@ -129,7 +130,8 @@ def run_row(name, arm, seed, args, X, y, train) -> dict:
     s2["curves"] = _curves(clf.history_, STAGE2_KEYS)
     row = {"options": name, "settings": OPTION_SETS[name], "arm": arm, "seed": seed,
            "budget": args.budget, "subjects": args.subjects or "all",
-           "max_epochs": args.max_epochs, "fit_time_s": fit_time, "stage2": s2}  # fmt: skip
+           "max_epochs": args.max_epochs, "device": args.device, "fit_time_s": fit_time,
+           "stage2": s2}  # fmt: skip
     row["valid_acc"] = _at(s2["curves"], "valid_acc", s2["selected_epoch"])
     row["valid_ce"] = _at(s2["curves"], "valid_ce", s2["selected_epoch"])
     if clf.pretrainer_ is not None:
@@ -224,6 +226,7 @@ def main(argv=None) -> Path:
     parser.add_argument("--subjects", type=int, nargs="+", default=None, help="default: all nine")
     parser.add_argument("--max-epochs", type=int, default=None, help="override the budget's")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--device", default="cpu", help="torch device (rows record it)")
     parser.add_argument("--data", default=None, help="BCI IV-2b folder (default: SKEEGVID_DATA)")
     parser.add_argument("--out", default="benchmarks/results")
     parser.add_argument("--name", default="eegvid_ablation_2b", help="file stem of the results")
