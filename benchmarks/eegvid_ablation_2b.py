@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -167,7 +168,11 @@ def markdown(rows: list[dict], command: str, note: str = "") -> str:
     lines = ["# EEG-VID regularisation ablation, pooled BCI IV-2b", ""]
     if note:
         lines += [note, ""]
-    lines += [f"Command: `{command}`", "", "Option sets:", ""]
+    lines += [f"Command (last run): `{command}`", ""]
+    for field in ("budget", "subjects", "max_epochs", "device"):
+        values = sorted({json.dumps(r.get(field)) for r in rows})
+        lines.append(f"- {field}: {', '.join(values)}")
+    lines += ["", "Option sets:", ""]
     for name in dict.fromkeys(r["options"] for r in rows):
         lines.append(f"- `{name}`: `{json.dumps(OPTION_SETS.get(name, {}))}`")
     lines += [
@@ -235,7 +240,10 @@ def main(argv=None) -> Path:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore", category=FutureWarning)
-    command = "python benchmarks/eegvid_ablation_2b.py " + " ".join(argv or [])
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = "python benchmarks/eegvid_ablation_2b.py " + " ".join(
+        f"'{a}'" if " " in a else a for a in argv
+    )
 
     stem = Path(args.out) / args.name
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -258,7 +266,8 @@ def main(argv=None) -> Path:
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
         print(f"   S2 valid acc {_fmt(row['valid_acc'], True)} % ({row['fit_time_s']:.0f} s)")
-    if rows:
+    if rows:  # a rerun with nothing left to do still re-renders both files
+        path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
     return stem
 
