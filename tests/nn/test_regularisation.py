@@ -11,6 +11,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 from _data import planted_trials
+from skorch.callbacks import Callback
 from skorch.history import History
 
 from skeegvid import TLPPretrainer
@@ -155,18 +156,19 @@ def test_augmented_collator_wraps_the_collate_step():
     )
     out, out_labels = wrapped([ds[i] for i in range(len(ds))])
     assert torch.equal(out_labels, labels)
-    # every channel dropped (braindecode leaves float noise of ~1e-10)
-    torch.testing.assert_close(out.windows, torch.zeros_like(batch.windows), atol=1e-6, rtol=0)
+    # every channel dropped (braindecode's mask is a steep sigmoid: near 0, not exactly 0)
+    assert out.windows.abs().max() < 1e-2 * batch.windows.abs().max()
 
 
 def test_augment_batches_callback_touches_training_batches_only():
-    cb = AugmentBatches(augmentation.ChannelsDropout(probability=1.0, p_drop=1.0)).initialize()
+    drop_all = augmentation.ChannelsDropout(probability=1.0, p_drop=1.0, random_state=0)
+    cb = AugmentBatches(drop_all).initialize()
     (batch, labels), _, _ = _batch()
     before = batch.windows.clone()
     cb.on_batch_begin(None, batch=(batch, labels), training=False)
     assert torch.equal(batch.windows, before)
     cb.on_batch_begin(None, batch=(batch, labels), training=True)
-    torch.testing.assert_close(batch.windows, torch.zeros_like(before), atol=1e-6, rtol=0)
+    assert batch.windows.abs().max() < 1e-2 * before.abs().max()
 
 
 def test_bad_transforms_are_refused():
@@ -194,3 +196,26 @@ def test_criterion_options_reach_a_fit_and_its_selection_score():
     assert row["valid_selection"] == pytest.approx(expected)
     with pytest.raises(ValueError, match="no option"):
         TLPPretrainer("EEGNetv4", callbacks=[CriterionOptions(smoothing=0.1)], **FAST).fit(X, y)
+
+
+class _Spy(Callback):
+    """Record each window's and channel's largest amplitude in the batches a network gets."""
+
+    def on_train_begin(self, net, **kwargs):
+        self.seen = {True: [], False: []}
+
+    def on_batch_begin(self, net, batch=None, training=None, **kwargs):
+        self.seen[training].append(batch[0].windows.abs().amax(dim=-1).flatten())
+
+
+def test_augment_batches_reaches_the_training_batches_of_a_fit():
+    X, y = planted_trials(n_trials=24, n_windows=3, window=64, seed=0)
+    spy = _Spy()
+    drop_all = augmentation.ChannelsDropout(probability=1.0, p_drop=1.0, random_state=0)
+    params = dict(FAST, max_epochs=1)
+    TLPPretrainer("EEGNetv4", callbacks=[AugmentBatches(drop_all), spy], **params).fit(X, y)
+    train, valid = torch.cat(spy.seen[True]), torch.cat(spy.seen[False])
+    # validation: intact; training: channels dropped. braindecode's mask is a steep sigmoid
+    # of a uniform draw, so a channel whose draw is within ~0.01 of 1 keeps some amplitude
+    assert valid.min() > 0.1
+    assert (train < 1e-2 * valid.min()).float().mean() > 0.9
