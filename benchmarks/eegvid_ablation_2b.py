@@ -71,9 +71,8 @@ def _curves(history, keys) -> dict[str, list[float | None]]:
 
 
 def _transforms(specs, seed: int) -> list:
-    import braindecode.augmentation as aug
-
-    return [getattr(aug, name)(**kwargs, random_state=seed) for name, kwargs in specs]
+    """``(name, kwargs)`` pairs of braindecode transforms, each seeded by the row's seed."""
+    return [(name, {**kwargs, "random_state": seed}) for name, kwargs in specs]
 
 
 def _callbacks(options: dict, stage: str, seed: int) -> list:

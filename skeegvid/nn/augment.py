@@ -37,10 +37,13 @@ def compose_transforms(transforms) -> Callable[[torch.Tensor], torch.Tensor]:
 
     Parameters
     ----------
-    transforms : Transform or sequence of Transform
+    transforms : Transform or sequence of Transform or (name, kwargs) pairs
         ``braindecode.augmentation`` transforms, applied in order (as
         :class:`~braindecode.augmentation.Compose` does). Each has its own
-        ``probability`` and ``random_state``.
+        ``probability`` and ``random_state``. A pair such as
+        ``("FTSurrogate", {"probability": 0.5})`` names a transform class of
+        ``braindecode.augmentation`` and its arguments: unlike an instance (a
+        torch module), it can be kept in skeegvid's safe save format.
 
     Returns
     -------
@@ -54,11 +57,13 @@ def compose_transforms(transforms) -> Callable[[torch.Tensor], torch.Tensor]:
     ValueError
         If the list is empty or a transform mixes labels (``Mixup``).
     """
+    import braindecode.augmentation as augmentation
     from braindecode.augmentation import Compose, Mixup, Transform
 
     items = [transforms] if isinstance(transforms, Transform) else list(transforms or [])
     if not items:
         raise ValueError("transforms is empty: give at least one braindecode transform.")
+    items = [_build(item, augmentation) for item in items]
     for item in items:
         if not isinstance(item, Transform):
             raise TypeError(
@@ -79,6 +84,17 @@ def compose_transforms(transforms) -> Callable[[torch.Tensor], torch.Tensor]:
         return out.to(windows.dtype)
 
     return apply
+
+
+def _build(item, augmentation):
+    """A transform from an instance (returned as is) or a ``(name, kwargs)`` pair."""
+    if isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str):
+        name, kwargs = item
+        cls = getattr(augmentation, name, None)
+        if not (isinstance(cls, type) and issubclass(cls, augmentation.Transform)):
+            raise ValueError(f"braindecode.augmentation has no transform {name!r}.")
+        return cls(**dict(kwargs or {}))
+    return item
 
 
 def augment_batch(batch: ContextBatch, transform: Callable) -> ContextBatch:
@@ -112,7 +128,7 @@ class AugmentedCollator:
     collate : callable
         The plain collate function (an :class:`~skeegvid.nn.data.EventCollator`),
         returning ``(ContextBatch, labels)``.
-    transforms : Transform or sequence of Transform
+    transforms : Transform or sequence of Transform or (name, kwargs) pairs
         braindecode transforms (see :func:`compose_transforms`).
 
     Notes
@@ -139,7 +155,7 @@ class AugmentBatches(Callback):
 
     Parameters
     ----------
-    transforms : Transform or sequence of Transform
+    transforms : Transform or sequence of Transform or (name, kwargs) pairs
         braindecode transforms (see :func:`compose_transforms`).
 
     Notes

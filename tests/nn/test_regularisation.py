@@ -219,3 +219,36 @@ def test_augment_batches_reaches_the_training_batches_of_a_fit():
     # of a uniform draw, so a channel whose draw is within ~0.01 of 1 keeps some amplitude
     assert valid.min() > 0.1
     assert (train < 1e-2 * valid.min()).float().mean() > 0.9
+
+
+def test_augmented_fit_is_reproducible_with_the_estimators_seed():
+    # transforms without their own random_state draw from numpy's global generator,
+    # which the estimator seeds from its random_state
+    X, y = planted_trials(n_trials=24, n_windows=3, window=64, seed=0)
+
+    def fit():
+        tf = augmentation.FTSurrogate(probability=0.5)
+        params = dict(FAST, max_epochs=1, random_state=0)
+        return TLPPretrainer("EEGNetv4", callbacks=[AugmentBatches(tf)], **params).fit(X, y)
+
+    a, b = fit(), fit()
+    assert a.history_[-1]["train_loss"] == b.history_[-1]["train_loss"]
+    plain = TLPPretrainer("EEGNetv4", **dict(FAST, max_epochs=1, random_state=0)).fit(X, y)
+    assert plain.history_[-1]["train_loss"] != a.history_[-1]["train_loss"]
+
+
+def test_transforms_by_name_build_the_same_augmentation_and_save_safely(tmp_path):
+    from skeegvid import EEGVIDClassifier
+    from skeegvid.nn.augment import compose_transforms
+    from skeegvid.persistence import load, save
+
+    (batch, _), _, _ = _batch()
+    spec = [("FTSurrogate", {"probability": 1.0, "random_state": 3})]
+    by_name = augment_batch(batch, compose_transforms(spec)).windows
+    instance = augmentation.FTSurrogate(probability=1.0, random_state=3)
+    torch.testing.assert_close(by_name, augment_batch(batch, compose_transforms(instance)).windows)
+    est = EEGVIDClassifier("EEGNetv4", callbacks=[AugmentBatches(spec)])
+    restored = load(save(est, tmp_path / "aug"))
+    assert restored.get_params()["callbacks"][0].transforms == spec
+    with pytest.raises(ValueError, match="no transform"):
+        compose_transforms([("NoSuchTransform", {})])
