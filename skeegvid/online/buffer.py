@@ -30,6 +30,7 @@ class SampleRing:
         self._data = np.zeros((self.n_chans, self.capacity))
         self._ts = np.zeros(self.capacity)
         self._filled = np.zeros(self.capacity, dtype=bool)
+        self._repaired = np.zeros(self.capacity, dtype=np.int32)
         self.n_total = 0  # samples appended since the start
 
     @property
@@ -42,7 +43,13 @@ class SampleRing:
         """Timestamp of the newest sample (None before the first)."""
         return None if self.n_total == 0 else float(self._ts[(self.n_total - 1) % self.capacity])
 
-    def append(self, x: np.ndarray, timestamps: np.ndarray, filled: np.ndarray | None = None):
+    def append(
+        self,
+        x: np.ndarray,
+        timestamps: np.ndarray,
+        filled: np.ndarray | None = None,
+        repaired: np.ndarray | None = None,
+    ):
         """Add samples ``x`` (n_chans, n) with their timestamps (n,).
 
         Parameters
@@ -51,18 +58,22 @@ class SampleRing:
         timestamps : ndarray of shape (n,)
         filled : ndarray of shape (n,) of bool, optional
             Which samples were filled in for a gap.
+        repaired : ndarray of shape (n,) of int, optional
+            How many values of each sample were repaired (non-finite input).
         """
         n = x.shape[1]
-        if n > self.capacity:  # only the newest fit
+        if n > self.capacity:  # only the newest fit (the decoder pushes less at a time)
             drop = n - self.capacity
             self.n_total += drop
             x, timestamps = x[:, drop:], timestamps[drop:]
             filled = None if filled is None else filled[drop:]
+            repaired = None if repaired is None else repaired[drop:]
             n = self.capacity
         idx = (self.n_total + np.arange(n)) % self.capacity
         self._data[:, idx] = x
         self._ts[idx] = timestamps
         self._filled[idx] = False if filled is None else filled
+        self._repaired[idx] = 0 if repaired is None else repaired
         self.n_total += n
 
     def _index(self, start: int, stop: int) -> np.ndarray:
@@ -89,6 +100,19 @@ class SampleRing:
         """
         idx = self._index(start, stop)
         return self._data[:, idx], self._ts[idx], int(self._filled[idx].sum())
+
+    def n_repaired(self, start: int, stop: int) -> int:
+        """Values repaired (non-finite input) in samples ``start:stop`` (absolute).
+
+        Parameters
+        ----------
+        start, stop : int
+
+        Returns
+        -------
+        int
+        """
+        return int(self._repaired[self._index(start, stop)].sum())
 
     def index_at(self, timestamp: float, sfreq: float) -> int | None:
         """Absolute index of the first sample at or after ``timestamp`` (half a sample slack).

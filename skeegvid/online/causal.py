@@ -12,9 +12,10 @@ and replaces each step by its causal counterpart:
 step          offline (zero phase, whole trial)        online (causal, state carried)
 ============  ======================================  ==========================================
 repair        linear interpolation over time           hold the channel's last finite value
+                                                       (also for values beyond ``max_abs``)
 clip          median ± z·σ of the trial itself         median ± z·σ of the previous block of
-                                                       ``block_size`` samples (1 s); the first
-                                                       block is not clipped
+                                                       ``block_size`` samples (1 s); in the
+                                                       first block, of the samples before
 band-pass     ``sosfiltfilt``: |H|², zero phase,       ``sosfilt`` with carried ``zi``: |H|
               -6 dB at the edges                       (``passes=1``, -3 dB at the edges) or |H|²
                                                        (``passes=2``), non-linear phase, a
@@ -27,6 +28,11 @@ standardize   training ``mean_`` / ``scale_``          the same, unchanged
 The state makes the output independent of how the stream is chunked: feeding
 a recording in one call or in chunks of any size gives the same samples, to
 the last bit (the operations run in the same order on the same numbers).
+
+Corrupt input never poisons the state for good: a value beyond ``max_abs`` is
+repaired like a NaN (so a 1e200 glitch cannot saturate the filters for
+minutes), and filter state that went non-finite anyway (``repair=False``) is
+reset, counted in ``n_resets_``.
 """
 
 from __future__ import annotations
@@ -64,6 +70,10 @@ class CausalPreprocessor:
         Training standardisation (``ChannelStandardizer.mean_`` / ``scale_``).
     repair : bool, default=True
         Replace NaN/inf by the channel's last finite value (0 before any).
+    max_abs : float, default=1e15
+        Values of larger magnitude are repaired as if non-finite: no EEG is that
+        large in any unit (1e15 µV is a gigavolt), and the network's float32
+        arithmetic would overflow on them.
 
     Attributes
     ----------
@@ -73,6 +83,12 @@ class CausalPreprocessor:
         Values clipped since the last :meth:`reset`.
     n_seen_ : int
         Samples processed since the last :meth:`reset`.
+    n_out_of_range_ : int
+        Finite values beyond ``max_abs`` among them (a corrupt device, or units).
+    n_resets_ : int
+        Times the filter state went non-finite and was reset (since :meth:`reset`).
+    last_repaired_ : ndarray of shape (n_samples,) of int
+        Values repaired at each sample of the last :meth:`process` call.
     """
 
     def __init__(
@@ -87,6 +103,7 @@ class CausalPreprocessor:
         mean: np.ndarray | None = None,
         scale: np.ndarray | None = None,
         repair: bool = True,
+        max_abs: float = 1e15,
     ):
         if passes not in (1, 2):
             raise ValueError(f"passes must be 1 or 2, got {passes!r}.")
@@ -106,6 +123,7 @@ class CausalPreprocessor:
             if value is not None and value.shape != (self.n_chans,):
                 raise ValueError(f"{name} has {value.size} values for {self.n_chans} channels.")
         self.repair = bool(repair)
+        self.max_abs = float(max_abs)
         self._unit_zi = None if self.sos is None else sosfilt_zi(self.sos)
         self.reset()
 
@@ -180,7 +198,11 @@ class CausalPreprocessor:
         self._tail = None
         self._limits = None  # (low, high) of the current block
         self._block = np.empty((self.n_chans, 0))
+        self._first_block = True  # no full block seen yet: clip with the samples before
         self.n_repaired_ = 0
+        self.n_resets_ = 0
+        self.n_out_of_range_ = 0
+        self.last_repaired_ = np.zeros(0, dtype=int)
         self.n_clipped_ = 0
         self.n_seen_ = 0
 
@@ -207,6 +229,7 @@ class CausalPreprocessor:
             raise ValueError(
                 f"Expected a chunk of shape ({self.n_chans}, n_samples), got {x.shape}."
             )
+        self.last_repaired_ = np.zeros(x.shape[1], dtype=int)
         if x.shape[1] == 0:
             return x
         if self.repair:
@@ -217,6 +240,7 @@ class CausalPreprocessor:
             x = self._bandpass(x)
         if self.smoothing is not None:
             x = self._smooth(x)
+        self._check_state()
         if self.mean is not None:
             x = (x - self.mean[:, None]) / self.scale[:, None]
         self.n_seen_ += x.shape[1]
@@ -236,12 +260,26 @@ class CausalPreprocessor:
         self.reset()
         return self.process(X)
 
+    def _check_state(self) -> None:
+        """Reset filter state that went non-finite: it would poison every later sample."""
+        state = [zi for zi in self._zi if zi is not None]
+        if self._tail is not None:
+            state.append(self._tail)
+        if all(np.isfinite(s).all() for s in state):
+            return
+        self._zi = [None] * self.passes
+        self._tail = None
+        self.n_resets_ += 1
+
     def _repair(self, x: np.ndarray) -> np.ndarray:
-        bad = ~np.isfinite(x)
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(x) <= self.max_abs)  # NaN compares False: bad too
         if not bad.any():
             self._last_finite = x[:, -1].copy()
             return x
         self.n_repaired_ += int(bad.sum())
+        self.n_out_of_range_ += int(np.count_nonzero(bad & np.isfinite(x)))
+        self.last_repaired_ = bad.sum(axis=0)
         for ch in np.flatnonzero(bad.any(axis=1)):
             row = x[ch]
             ok = ~bad[ch]
@@ -257,20 +295,42 @@ class CausalPreprocessor:
         while pos < x.shape[1]:
             room = self.block_size - self._block.shape[1]
             piece = x[:, pos : pos + room]
-            if self._limits is not None:
-                low, high = self._limits
-                clipped = np.clip(piece, low, high)
-                self.n_clipped_ += int(np.count_nonzero(clipped != piece))
-                piece_out = clipped
+            if self._first_block:
+                piece_out = self._clip_first(piece)
             else:
-                piece_out = piece
+                low, high = self._limits
+                piece_out = np.clip(piece, low, high)
+                self.n_clipped_ += int(np.count_nonzero(piece_out != piece))
             out[:, pos : pos + piece.shape[1]] = piece_out
             # statistics of the RAW block, for the next block
             self._block = np.concatenate([self._block, piece], axis=1)
             if self._block.shape[1] == self.block_size:
                 self._limits = _robust_limits(self._block, self.clip_z)
                 self._block = np.empty((self.n_chans, 0))
+                self._first_block = False
             pos += piece.shape[1]
+        return out
+
+    def _clip_first(self, piece: np.ndarray) -> np.ndarray:
+        """Clip samples of the first block with the statistics of the samples before them.
+
+        From a quarter block on (fewer samples give no robust scale), the limits
+        are refreshed every ``block_size // 16`` samples at fixed positions of
+        the block, so the output does not depend on the chunking.
+        """
+        out = piece.copy()
+        done = self._block.shape[1]  # samples of the block before this piece
+        first, step = max(2, self.block_size // 4), max(1, self.block_size // 16)
+        block = np.concatenate([self._block, piece], axis=1)
+        for i in range(piece.shape[1]):
+            k = done + i  # position in the block
+            if k < first:
+                continue
+            if (k - first) % step == 0 or i == 0:
+                anchor = first + ((k - first) // step) * step
+                low, high = _robust_limits(block[:, :anchor], self.clip_z)
+            out[:, i] = np.clip(piece[:, i], low[:, 0], high[:, 0])
+        self.n_clipped_ += int(np.count_nonzero(out != piece))
         return out
 
     def _bandpass(self, x: np.ndarray) -> np.ndarray:
@@ -344,4 +404,7 @@ def _robust_limits(block: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]
     sigma = _MAD_TO_STD * np.median(dev, axis=1, keepdims=True)
     fallback = _MEANAD_TO_STD * dev.mean(axis=1, keepdims=True)
     sigma = np.where(sigma > 0, sigma, fallback)
+    # A flat block (e.g. a device's zeros before it streams) has no scale: clipping
+    # the next block to its constant would erase it.
+    sigma = np.where(sigma > 0, sigma, np.inf)
     return med - z * sigma, med + z * sigma

@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections import deque
+from collections import Counter, deque
 
 import numpy as np
-from scipy.special import log_softmax
 
 from .._runtime import TorchThreads
 from .buffer import SampleRing, WindowSchedule
 from .causal import make_causal
-from .health import check_chunk, check_gap, check_units
+from .decide import decide_window, preprocess
+from .health import check_chunk, check_gap, check_rate
 from .markers import MarkerTrack
 from .model import IncrementalModel, split_estimator
 from .results import (
@@ -81,6 +81,12 @@ class OnlineDecoder:
     gap_tolerance, max_fill : float, default=0.1, 1.0
         Missing timestamps tolerated before a gap is reported; gaps up to
         ``max_fill`` s are filled (see :mod:`.health`), longer ones restart.
+    max_repaired : float, default=0.25
+        Fraction of a window's values that may be repaired (NaN, inf, out of
+        range) before its decision is flagged (``label=None``) with a warning.
+    rate_tolerance, rate_span : float, default=0.05, 5.0
+        Relative difference between the declared rate and the timestamps' rate,
+        over the last ``rate_span`` seconds, past which a warning is given.
     stall_warning, timeout : float, default=1.0, 5.0
         Seconds without samples before a stall is reported, and before the
         stream counts as stopped (decoding ends with ``stop_reason``).
@@ -107,7 +113,17 @@ class OnlineDecoder:
     stop_reason : str or None
         Why :meth:`decisions` stopped.
     n_dropped_ : int
-        Samples missing from the stream (gaps in its timestamps).
+        Samples missing from the stream (gaps in its timestamps, or lost
+        before the first read).
+    n_skipped_ : int
+        Windows that left the buffer before they could be decided.
+    faults_ : collections.Counter
+        Health flags: ``"bad_timestamps"`` (chunks dropped), ``"nonfinite"``
+        and ``"repaired"`` (flagged decisions), ``"filter_reset"``,
+        ``"out_of_range"`` (values beyond the chain's ``max_abs``), ``"rate"``
+        (drift episodes), ``"late_marker"`` (trials skipped).
+    measured_sfreq_ : float or None
+        The rate the timestamps show over the last ``rate_span`` seconds.
     compute_s_ : float
         Seconds spent in :meth:`push` (preprocessing, windows, network).
     """
@@ -131,6 +147,9 @@ class OnlineDecoder:
         callback=None,
         gap_tolerance: float = 0.1,
         max_fill: float = 1.0,
+        max_repaired: float = 0.25,
+        rate_tolerance: float = 0.05,
+        rate_span: float = 5.0,
         stall_warning: float = 1.0,
         timeout: float = 5.0,
         bufsize: float = 10.0,
@@ -154,6 +173,8 @@ class OnlineDecoder:
         self.callback = callback
         self.record = bool(record)
         self.gap_tolerance, self.max_fill = float(gap_tolerance), float(max_fill)
+        self.max_repaired = float(max_repaired)
+        self.rate_tolerance, self.rate_span = float(rate_tolerance), float(rate_span)
         self.stall_warning, self.timeout = float(stall_warning), float(timeout)
         self.preprocessor = make_causal(
             preprocessing, steps, self.n_chans, self.window_size, passes
@@ -202,7 +223,11 @@ class OnlineDecoder:
         self._units_checked = False
         self.history: list = []
         self.stop_reason = None
-        self.n_dropped_ = 0
+        self.n_dropped_ = self.n_skipped_ = 0
+        self.faults_: Counter = Counter()
+        self._alarms: set = set()
+        self._rate_track: deque = deque()
+        self.measured_sfreq_ = None
         self.compute_s_ = 0.0
         self._recorded: list = []
 
@@ -241,19 +266,33 @@ class OnlineDecoder:
         list of WindowDecision and TrialDecision
         """
         received = time.perf_counter()
+        data = np.asarray(data, dtype=np.float64)
+        most = self.ring.capacity // 2
+        if data.ndim == 2 and data.shape[1] > most:  # cut before its windows leave the ring
+            ts = None if timestamps is None else np.asarray(timestamps, dtype=np.float64)
+            return [
+                d
+                for a in range(0, data.shape[1], most)
+                for d in self.push(data[:, a : a + most], None if ts is None else ts[a : a + most])
+            ]
         pieces = check_chunk(self, data, timestamps)
         if len(pieces) != 1:  # empty, or a gap inside the chunk: each piece alone
             return [d for piece in pieces for d in self.push(*piece)]
         data, timestamps, filled = check_gap(self, *pieces[0])
+        check_rate(self, timestamps)
         self._last_ts, self._last_raw = float(timestamps[-1]), data[:, -1].copy()
         if self.record:
             self._recorded.append(data.copy())
-        x = self.preprocessor.process(data * self.unit_scale if self.unit_scale != 1 else data)
-        self.ring.append(x, timestamps, filled)
+        x = self._preprocess(data * self.unit_scale if self.unit_scale != 1 else data)
+        out = self._cut(received)  # windows a marker made due, before older samples go
+        self.ring.append(x, timestamps, filled, self.preprocessor.last_repaired_)
         self._resolve_markers()
-        out = self._cut(received)
+        out += self._cut(received)
         self.compute_s_ += time.perf_counter() - received
         return self._emit(out)
+
+    def _preprocess(self, raw: np.ndarray) -> np.ndarray:
+        return preprocess(self, raw)
 
     def _emit(self, out: list) -> list:
         self.history.extend(out)
@@ -264,6 +303,7 @@ class OnlineDecoder:
     def _restart(self) -> None:
         """After a long gap: new filter state, and a new segment from the next sample."""
         self.preprocessor.reset()
+        self._rate_track.clear()
         start = self.ring.n_total
         for seg in self._segments:
             seg.close(start)
@@ -280,6 +320,7 @@ class OnlineDecoder:
             if self.align == "markers" and starts_trial:
                 start = onset + int(round(self.tmin * self.sfreq))
                 if start < self.ring.oldest:
+                    self.faults_["late_marker"] += 1
                     warnings.warn(
                         f"Marker {description!r} at t={ts:.3f} arrived after its samples "
                         "left the buffer; its trial is skipped (raise bufsize).",
@@ -308,41 +349,19 @@ class OnlineDecoder:
                 break
             if start < self.ring.oldest:
                 seg.n_cut += 1  # fell out of the buffer (a marker far in the past)
+                self.n_skipped_ += 1
+                warnings.warn(
+                    f"The window at samples {start}:{stop} left the buffer before it could "
+                    f"be decided; it is skipped ({self.n_skipped_} so far; raise bufsize).",
+                    OnlineWarning,
+                    stacklevel=4,
+                )
                 continue
             out.append(self._decide(seg, start, stop, received))
         return out
 
     def _decide(self, seg, start: int, stop: int, received: float) -> WindowDecision:
-        window, ts, n_filled = self.ring.get(start, stop)
-        if seg.n_cut == 0:
-            self.model.reset()
-        logits = self.model.step(window)
-        if not self._units_checked and self._n_windows >= 2:
-            check_units(self, window)
-        logp = log_softmax(logits)
-        decided = time.perf_counter()
-        lag = None if self._clock is None else self._clock() - float(ts[-1])
-        centre = start + self.window_size // 2
-        label = seg.label if self.align == "markers" else self._markers.label_at(centre)
-        decision = WindowDecision(
-            index=self._n_windows,
-            segment=seg.id,
-            position=seg.n_cut,
-            start=start,
-            t_start=float(ts[0]),
-            t_end=float(ts[-1]),
-            label=self.classes_[int(np.argmax(logp))],
-            proba=np.exp(logp),
-            true_label=label,
-            latency=decided - received,
-            lag=lag,
-            n_filled=n_filled,
-        )
-        self._n_windows += 1
-        seg.n_cut += 1
-        seg.logp.append(logp)
-        seg.decisions.append(decision)
-        return decision
+        return decide_window(self, seg, start, stop, received)
 
     # -- the stream loop --------------------------------------------------------------
     def decisions(self, duration: float | None = None, *, max_samples: int | None = None):

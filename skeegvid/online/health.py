@@ -1,4 +1,4 @@
-"""Stream health checks of :class:`~skeegvid.online.OnlineDecoder`: gaps and units.
+"""Stream health checks of :class:`~skeegvid.online.OnlineDecoder`: gaps, rate, units, data.
 
 A gap in the timestamps means the stream dropped samples (a lost chunk, a
 device hiccup, a buffer overflow). Up to ``max_fill`` seconds are filled by
@@ -6,6 +6,12 @@ holding the last raw sample, so that the windows keep their place in time and
 the filters see a flat stretch rather than a jump; the decisions on windows
 holding filled samples report ``n_filled``. A longer gap restarts the filters
 and the history. Every case is reported with an :class:`OnlineWarning`.
+
+Corrupt data never becomes a decision: a chunk with non-finite timestamps is
+dropped; a window whose input or probabilities are not finite, or holds more
+than ``max_repaired`` repaired values, is flagged (``label=None``) and
+counted in ``faults_``; a declared rate the timestamps contradict is reported.
+Recurring faults warn once per episode (again after the stream was healthy).
 """
 
 from __future__ import annotations
@@ -16,7 +22,16 @@ import numpy as np
 
 from .results import OnlineWarning
 
-__all__ = ["check_chunk", "check_gap", "check_units"]
+__all__ = ["alarm", "check_chunk", "check_gap", "check_rate", "check_units", "window_flags"]
+
+
+def alarm(decoder, key: str, active: bool, message: str, stacklevel: int = 4) -> None:
+    """Warn when fault ``key`` starts (once per episode); forget it when it ends."""
+    if not active:
+        decoder._alarms.discard(key)
+    elif key not in decoder._alarms:
+        decoder._alarms.add(key)
+        warnings.warn(message, OnlineWarning, stacklevel=stacklevel)
 
 
 def check_chunk(decoder, data, timestamps=None) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -54,6 +69,15 @@ def check_chunk(decoder, data, timestamps=None) -> list[tuple[np.ndarray, np.nda
     timestamps = np.asarray(timestamps, dtype=np.float64)
     if timestamps.shape != (n,):
         raise ValueError(f"{n} samples but {timestamps.size} timestamps.")
+    if not np.isfinite(timestamps).all():
+        decoder.faults_["bad_timestamps"] += 1
+        warnings.warn(
+            f"A chunk of {n} samples has {np.count_nonzero(~np.isfinite(timestamps))} "
+            "non-finite timestamps (NaN or inf): the chunk is dropped.",
+            OnlineWarning,
+            stacklevel=3,
+        )
+        return []
     step = np.diff(timestamps) - 1.0 / decoder.sfreq
     cuts = np.flatnonzero(np.abs(step) > decoder.gap_tolerance) + 1
     bounds = [0, *cuts.tolist(), n]
@@ -74,6 +98,7 @@ def check_gap(decoder, data: np.ndarray, timestamps: np.ndarray):
         return data, timestamps, None
     gap = float(timestamps[0] - decoder._last_ts) - 1.0 / decoder.sfreq
     if gap < -decoder.gap_tolerance:
+        decoder._rate_track.clear()
         warnings.warn(
             f"Timestamps went back by {-gap:.3f} s at t={timestamps[0]:.3f}: the stream "
             "restarted or its clock jumped; decoding goes on.",
@@ -108,10 +133,74 @@ def check_gap(decoder, data: np.ndarray, timestamps: np.ndarray):
     return np.hstack([fill, data]), np.r_[fill_ts, timestamps], flags
 
 
+def check_rate(decoder, timestamps: np.ndarray) -> None:
+    """Compare the declared rate with the timestamps' over the last ``rate_span`` seconds.
+
+    A stream that declares 64 Hz but sends 128 would be cut into 0.5-s
+    "1-s" windows without a word; a warning says so past ``rate_tolerance``
+    (relative). The measured rate is kept in ``measured_sfreq_``.
+    """
+    track = decoder._rate_track
+    track.append((decoder.ring.n_total + timestamps.size - 1, float(timestamps[-1])))
+    need = decoder.rate_span * decoder.sfreq
+    while len(track) > 2 and track[-1][0] - track[1][0] >= need:
+        track.popleft()
+    dn, dt = track[-1][0] - track[0][0], track[-1][1] - track[0][1]
+    if dn < need:
+        return
+    rate = dn / dt if dt > 0 else np.inf
+    decoder.measured_sfreq_ = rate
+    off = not abs(rate / decoder.sfreq - 1) <= decoder.rate_tolerance
+    if off and "rate" not in decoder._alarms:
+        decoder.faults_["rate"] += 1  # one per episode
+    shown = "do not advance" if not np.isfinite(rate) else f"run at {rate:.4g} Hz"
+    alarm(
+        decoder,
+        "rate",
+        off,
+        f"The stream declares {decoder.sfreq:g} Hz but its timestamps {shown} over the "
+        f"last {dn} samples: its windows are not {decoder.window_size / decoder.sfreq:g} s "
+        "long (wrong nominal rate, or broken timestamps).",
+    )
+
+
+def window_flags(decoder, window: np.ndarray, logits: np.ndarray, n_repaired: int) -> tuple:
+    """The flags of one window decision (see :class:`~skeegvid.online.WindowDecision`)."""
+    flags = []
+    if not (np.isfinite(window).all() and np.isfinite(logits).all()):
+        flags.append("nonfinite")
+    if n_repaired > decoder.max_repaired * window.size:
+        flags.append("repaired")
+    for key in flags:
+        decoder.faults_[key] += 1
+    alarm(
+        decoder,
+        "nonfinite",
+        "nonfinite" in flags,
+        "A window's input or class probabilities are not finite (corrupt samples "
+        "upstream): it is flagged (label=None) and the history restarts after it.",
+        stacklevel=5,
+    )
+    alarm(
+        decoder,
+        "repaired",
+        "repaired" in flags,
+        f"{n_repaired} of the {window.size} values of a window were NaN, inf or out "
+        f"of range and were repaired (more than max_repaired={decoder.max_repaired:g}): "
+        "its decision is flagged (label=None). Is an electrode off, or the stream broken?",
+        stacklevel=5,
+    )
+    return tuple(flags)
+
+
 def check_units(decoder, window: np.ndarray) -> None:
     """Warn once when the model's input is far from unit scale (V vs µV)."""
     decoder._units_checked = True
-    std = float(np.std(decoder.model.prepare(window)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        std = float(np.std(decoder.model.prepare(window).astype(np.float64)))
+    if not np.isfinite(std):  # a flagged window: nothing to say about units
+        decoder._units_checked = False
+        return
     if 0 < std < 1e-3 or std > 1e3 or std == 0:
         hint = "" if std == 0 else f" (e.g. unit_scale={10 ** -round(np.log10(std)):g})"
         warnings.warn(

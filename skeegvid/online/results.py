@@ -48,9 +48,10 @@ class WindowDecision:
     t_start, t_end : float
         Stream timestamps of the window's first and last samples.
     label : object
-        Predicted class (one of the estimator's ``classes_``).
+        Predicted class (one of the estimator's ``classes_``); None for a
+        flagged decision (see ``flags``).
     proba : ndarray of shape (n_classes,)
-        Class probabilities.
+        Class probabilities (NaN when the network's output was not finite).
     true_label : object or None
         Label of the marker whose trial holds the window, if any.
     latency : float
@@ -59,6 +60,13 @@ class WindowDecision:
         Seconds from the last sample's timestamp to the decision (stream clock).
     n_filled : int
         Samples of the window that were missing from the stream and filled.
+    n_repaired : int
+        Values of the window (channels × samples) that were non-finite or out
+        of range in the stream and repaired.
+    flags : tuple of str
+        Why the decision is not to be acted on: ``"nonfinite"`` (the input or
+        the probabilities were not finite), ``"repaired"`` (more than the
+        decoder's ``max_repaired`` of its values were repaired). Empty: a valid decision.
     kind : str
         ``"window"`` (a :class:`TrialDecision` has ``"trial"``).
     """
@@ -75,7 +83,14 @@ class WindowDecision:
     latency: float = 0.0
     lag: float | None = None
     n_filled: int = 0
+    n_repaired: int = 0
+    flags: tuple = ()
     kind: str = field(default="window", repr=False)
+
+    @property
+    def valid(self) -> bool:
+        """Whether the decision may be acted on (no flag)."""
+        return not self.flags
 
     @property
     def correct(self) -> bool | None:
@@ -102,6 +117,9 @@ class TrialDecision:
         Timestamps of the first sample of the first window and of the last
         sample of the last window.
     windows : list of WindowDecision
+    flags : tuple of str
+        ``("no valid window",)`` when every window was flagged (then ``label``
+        is None); flagged windows never count in the trial's decision.
     kind : str
         ``"trial"``.
     """
@@ -114,7 +132,13 @@ class TrialDecision:
     t_start: float
     t_end: float
     windows: list = field(default_factory=list, repr=False)
+    flags: tuple = ()
     kind: str = field(default="trial", repr=False)
+
+    @property
+    def valid(self) -> bool:
+        """Whether the decision may be acted on (no flag)."""
+        return not self.flags
 
     @property
     def correct(self) -> bool | None:
@@ -193,15 +217,22 @@ def trial_decision(segment, classes, decision: str) -> TrialDecision:
 
     from ..decisions import aggregate_windows
 
-    logp = np.array(segment.logp)
-    scores = aggregate_windows(logp, np.array([len(logp)]), decision)[0]
+    ok = [lp for lp, d in zip(segment.logp, segment.decisions) if d.valid]
+    if not ok:  # nothing to decide on: flagged, no label
+        label, proba, flags = None, np.full(len(classes), np.nan), ("no valid window",)
+    else:
+        logp = np.array(ok)
+        scores = aggregate_windows(logp, np.array([len(logp)]), decision)[0]
+        label, flags = classes[int(np.argmax(scores))], ()
+        proba = scores if decision == "vote" else softmax(scores)
     return TrialDecision(
         segment=segment.id,
-        label=classes[int(np.argmax(scores))],
-        proba=scores if decision == "vote" else softmax(scores),
+        label=label,
+        proba=proba,
         true_label=segment.label,
-        n_windows=len(logp),
+        n_windows=len(segment.logp),
         t_start=segment.decisions[0].t_start,
         t_end=segment.decisions[-1].t_end,
         windows=list(segment.decisions),
+        flags=flags,
     )

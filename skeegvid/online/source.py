@@ -7,11 +7,12 @@ loop pulls the inlet itself, so a decision is never waiting on another
 thread. A :class:`~mne_lsl.stream.StreamLSL` you connected yourself (with or
 without its acquisition thread) is read as it is and left open.
 
-New samples are found by their timestamps (the newest one already consumed
-is looked up in the stream's buffer), so a sample is neither read twice nor
-missed when the acquisition thread adds samples between two reads; when the
-decoder fell so far behind that the buffer overflowed, the missing samples
-show up as a gap in the timestamps and are reported as dropped.
+New samples are counted (the stream's ``n_new_samples``), not found by their
+timestamps, which a device may repeat or round; a stream with its own
+acquisition thread is read under its lock, so a sample is neither read twice
+nor missed. When the decoder fell so far behind that the buffer overflowed,
+the loss is reported: counted as dropped on the first read, and afterwards
+seen as a gap in the timestamps.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from .results import OnlineWarning
 
-__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "poll_stream"]
+__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "poll_stream", "quiet_liblsl"]
 
 #: Processing flags of the inlets skeegvid opens: clock synchronisation only.
 PROCESSING_FLAGS = ("clocksync",)
@@ -43,6 +44,39 @@ def import_mne_lsl():
             "mne-lsl)."
         ) from err
     return mne_lsl
+
+
+#: liblsl's configuration for skeegvid's own processes: warnings and errors only
+#: (its default prints INFO lines on every start).
+_LIBLSL_CONFIG = "[log]\nlevel = -1\n"
+
+
+def quiet_liblsl() -> bool:
+    """Keep liblsl to warnings and errors, unless the user configured it.
+
+    Only for skeegvid's own processes (the command line, the replay player):
+    it must run before liblsl's first use, and is skipped when an
+    ``LSLAPICFG`` variable or an ``lsl_api.cfg`` file holds the user's settings.
+
+    Returns
+    -------
+    bool
+        Whether the level was set.
+    """
+    import os
+    from pathlib import Path
+
+    places = [Path("lsl_api.cfg"), Path.home() / "lsl_api" / "lsl_api.cfg"]
+    places.append(Path("/etc/lsl_api/lsl_api.cfg"))
+    if os.environ.get("LSLAPICFG") or any(p.is_file() for p in places):
+        return False
+    try:
+        from mne_lsl.lsl import set_config_content
+
+        set_config_content(_LIBLSL_CONFIG)
+    except Exception:  # mne-lsl missing, or a liblsl older than 1.17.7
+        return False
+    return True
 
 
 def _connect(stream, bufsize: float, timeout: float, what: str):
@@ -73,31 +107,47 @@ def _connect(stream, bufsize: float, timeout: float, what: str):
 
 
 class _Reader:
-    """Reads the samples a StreamLSL received since the last read."""
+    """Reads the samples a StreamLSL received since the last read, by count.
+
+    New samples are the last ``n_new_samples`` of the stream's buffer: position
+    is tracked by sample count, never by matching the last timestamp (constant
+    or rounded timestamps repeat). ``n_lost`` says how many new samples the
+    buffer could not hold (the decoder fell behind; 0 when none).
+    """
 
     def __init__(self, stream, picks=None):
         self.stream = stream
         self.manual = getattr(stream, "_acquisition_delay", 0) is None
         self.picks = None if picks is None else list(int(p) for p in picks)
-        self.last_ts = None
+        self.n_lost = 0
+
+    def _take(self) -> tuple[int, np.ndarray, np.ndarray]:
+        stream = self.stream
+        lock = getattr(stream, "_lock", None)
+        if not self.manual and lock is not None and hasattr(stream, "_n_new_samples"):
+            # The acquisition thread adds samples at any time: read the count and
+            # the buffer under its lock, or samples arriving between the two are lost.
+            with lock:
+                n_new, stream._n_new_samples = stream._n_new_samples, 0
+                buf, ts = stream._buffer, stream._timestamps
+            data = buf.T if self.picks is None else buf[:, self.picks].T
+            return n_new, data, ts
+        if self.manual:
+            stream.acquire()
+        n_new = stream.n_new_samples
+        if not n_new:
+            return 0, None, None
+        data, ts = stream.get_data(picks=self.picks, exclude=())
+        return n_new, data, ts
 
     def read(self) -> tuple[np.ndarray, np.ndarray] | None:
-        if self.manual:
-            self.stream.acquire()
-        n_new = self.stream.n_new_samples
+        n_new, data, ts = self._take()
+        self.n_lost = 0
         if not n_new:
             return None
-        data, ts = self.stream.get_data(picks=self.picks, exclude=())
-        if self.last_ts is None:
-            first = max(0, ts.size - n_new)
-        else:
-            hit = np.flatnonzero(ts == self.last_ts)
-            first = int(hit[-1]) + 1 if hit.size else max(0, ts.size - n_new)
-        if first >= ts.size:
-            return None
-        data, ts = np.array(data[:, first:]), np.array(ts[first:])
-        self.last_ts = float(ts[-1])
-        return data, ts
+        self.n_lost = max(0, n_new - ts.size)
+        first = ts.size - min(n_new, ts.size)
+        return np.array(data[:, first:]), np.array(ts[first:])
 
 
 class LSLSource:
@@ -301,6 +351,19 @@ def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: floa
             stalled = False
         last_data = now
         data, ts = chunk
+        lost = source.reader.n_lost
+        if lost:
+            first = decoder._last_ts is None
+            if first:  # no earlier timestamp: the gap check cannot count them
+                decoder.n_dropped_ += lost
+            warnings.warn(
+                f"Stream {source.stream.name!r}: {lost + data.shape[1]} new samples but its "
+                f"buffer held {data.shape[1]}: {lost} were lost "
+                + ("before the first read" if first else "(the decoder fell behind)")
+                + "; raise bufsize, or start decoding sooner.",
+                OnlineWarning,
+                stacklevel=3,
+            )
         n_received += data.shape[1]
         yield from decoder.push(data, ts)
     yield from decoder.flush()

@@ -65,12 +65,12 @@ def test_repair_holds_the_last_finite_value():
 
 def test_clipping_uses_the_previous_block_only():
     pre = CausalPreprocessor(1, clip_z=3.0, block_size=10)
-    first = np.arange(10.0)[None] * 0 + np.r_[0.0, 1.0].repeat(5)[None]
+    first = np.tile([0.0, 1.0], 5)[None]
     spike = np.full((1, 10), 0.5)
     spike[0, 3] = 100.0
     out1 = pre.process(first)
     out2 = pre.process(spike)
-    assert np.array_equal(out1, first)  # the first block has no statistics yet
+    assert np.array_equal(out1, first)  # nothing to clip in it
     assert out2[0, 3] < 100.0 and pre.n_clipped_ == 1
 
 
