@@ -128,6 +128,11 @@ def _summary_lines(summary: dict) -> list[str]:
             f"lag (stream timestamp of the last sample -> decision): median "
             f"{lag['median_ms']:.1f} ms, p95 {lag['p95_ms']:.1f} ms"
         )
+    if summary.get("n_trial_markers") is not None:
+        lines.append(
+            f"trials decided: {summary['n_trials']} of the {summary['n_trial_markers']} "
+            "in the recording"
+        )
     for level in ("window", "trial"):
         acc = summary.get(f"{level}_accuracy")
         if acc is not None:
@@ -142,8 +147,9 @@ def _summary_lines(summary: dict) -> list[str]:
 def run_online_cli(args: argparse.Namespace) -> int:
     """Run the ``online`` sub-command; returns the exit code (2 on a clear input error)."""
     from .._runtime import TorchThreads
-    from .source import ChannelMismatchError
+    from .source import ChannelMismatchError, quiet_liblsl
 
+    quiet_liblsl()
     show, accuracy = _printer(args.quiet)
     params = dict(
         tmin=args.tmin,
@@ -160,6 +166,11 @@ def run_online_cli(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(), TorchThreads(None):
             _show_online_warnings()
             summary = _replay(args, params, show) if args.replay else _live(args, params, show)
+    except ImportError as err:
+        if "mne-lsl" not in str(err):
+            raise
+        print(err, file=sys.stderr)  # mne-lsl missing: the message says what to install
+        return 2
     except (ChannelMismatchError, ValueError, RuntimeError, FileNotFoundError, TypeError) as err:
         print(f"skeegvid online: error: {err}", file=sys.stderr)
         return 2

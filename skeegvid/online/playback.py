@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import softmax
 
-from .results import RunningAccuracy, latency_summary
+from .results import OnlineWarning, RunningAccuracy, latency_summary
 
 __all__ = ["ReplayResult", "offline_reference", "read_recording", "replay", "trials_to_raw"]
 
@@ -102,6 +102,9 @@ class ReplayResult:
     n_dropped : int
         Samples the stream dropped (gaps in its timestamps).
     stop_reason : str or None
+    n_trial_markers : int or None
+        Trials the recording holds (markers naming a class), for a
+        marker-aligned replay: ``len(trials)`` should equal it.
     decoder : OnlineDecoder
     """
 
@@ -117,6 +120,7 @@ class ReplayResult:
     realtime_factor: float
     n_dropped: int
     stop_reason: str | None = None
+    n_trial_markers: int | None = None
     decoder: object = field(default=None, repr=False)
 
     def summary(self) -> dict:
@@ -139,6 +143,7 @@ class ReplayResult:
                 "realtime_factor",
                 "n_dropped",
                 "stop_reason",
+                "n_trial_markers",
             )
         } | {"n_windows": len(self.windows), "n_trials": len(self.trials)}
 
@@ -205,7 +210,17 @@ def replay(
         decoder.flush()
         stop_reason = "end of the recording"
     wall = time.perf_counter() - began
-    return _result(decoder, duration, wall, stop_reason)
+    result = _result(decoder, duration, wall, stop_reason)
+    if decoder.align == "markers":
+        result.n_trial_markers = sum(str(d) in decoder._labels for d in raw.annotations.description)
+        if len(result.trials) < result.n_trial_markers:
+            warnings.warn(
+                f"{len(result.trials)} of the recording's {result.n_trial_markers} trials "
+                f"were decided ({stop_reason}).",
+                OnlineWarning,
+                stacklevel=2,
+            )
+    return result
 
 
 def _picks(raw, decoder) -> list[int]:
@@ -223,7 +238,7 @@ def _replay_lsl(estimator, raw, chunk_size, callback, name, params, player_proce
     name = name or f"skeegvid-replay-{uuid.uuid4().hex[:8]}"
     has_markers = len(raw.annotations) > 0
     params = {"timeout": 1.5, "stall_warning": 1.5, "record": True} | params
-    with _player(raw, chunk_size, name, has_markers, player_process):
+    with _player(raw, chunk_size, name, has_markers, player_process) as player:
         decoder = OnlineDecoder(
             estimator,
             name,
@@ -232,32 +247,74 @@ def _replay_lsl(estimator, raw, chunk_size, callback, name, params, player_proce
             **params,
         )
         try:
-            with warnings.catch_warnings():
-                # the end of a replay is the stream stopping: expected here
-                warnings.filterwarnings("ignore", message=".*sent no samples")
-                decoder.run(max_samples=raw.n_times)
+            player.go()  # the decoder is connected: nothing is played before it listens
+            decoder.run(max_samples=raw.n_times)
         finally:
-            decoder.close()
+            decoder.close()  # the inlets go first: the player's end is no broken stream
     return decoder, decoder.stop_reason
+
+
+def _player_class():
+    """:class:`mne_lsl.player.PlayerLSL` that waits for its listeners and ends cleanly.
+
+    PlayerLSL streams from ``start()`` and deletes its outlets with the last
+    chunk: a decoder still connecting misses the first trials, and one still
+    reading loses the last chunks (liblsl logs "Stream transmission broke
+    off"). This one opens its outlets at ``start()``, streams from ``go()``
+    once every outlet has a consumer, and keeps the outlets until ``close()``.
+    """
+    from mne_lsl.lsl import StreamOutlet, local_clock
+    from mne_lsl.player import PlayerLSL
+
+    class _Player(PlayerLSL):
+        def start(self):
+            super(PlayerLSL, self).start()  # the executor only
+            self._outlet = StreamOutlet(self._sinfo, self._chunk_size)
+            self._outlet_annotations = (
+                StreamOutlet(self._sinfo_annotations, 1) if self._annotations else None
+            )
+            self._kept = [o for o in (self._outlet, self._outlet_annotations) if o is not None]
+            self._streaming_delay = self.chunk_size / self.info["sfreq"]
+            return self
+
+        def go(self, timeout: float = 60.0):
+            for outlet in self._kept:
+                outlet.wait_for_consumers(timeout)
+            self._target_timestamp = local_clock()
+            self._executor.submit(self._stream)
+            return self
+
+        def _del_outlets(self):
+            pass  # kept until close(), so that the last chunks reach the listeners
+
+        def close(self):
+            if self.running:
+                self.stop()
+            for outlet in getattr(self, "_kept", []):
+                outlet._del()
+            self._kept = []
+
+    return _Player
 
 
 @contextmanager
 def _player(raw, chunk_size: int, name: str, annotations: bool, child: bool):
-    """A PlayerLSL on localhost, in this process (a thread) or in a child process."""
-    if not child:
-        from mne_lsl.player import PlayerLSL
+    """A player on localhost, in this process (a thread) or in a child process.
 
+    Yields an object whose ``go()`` starts the stream (call it once the decoder
+    is connected); leaving the block ends the player after the decoder.
+    """
+    if not child:
         with warnings.catch_warnings():
             # mne-lsl warns when the last chunk is empty; harmless for a replay.
             warnings.filterwarnings("ignore", message=".*End of file", category=RuntimeWarning)
-            player = PlayerLSL(
+            player = _player_class()(
                 raw, chunk_size=chunk_size, n_repeat=1, name=name, annotations=annotations
             ).start()
             try:
                 yield player
             finally:
-                if player.running:
-                    player.stop()
+                player.close()
         return
     import subprocess
     import sys
@@ -270,39 +327,65 @@ def _player(raw, chunk_size: int, name: str, annotations: bool, child: bool):
         args = [sys.executable, "-m", "skeegvid.online.playback", fname, name, str(chunk_size)]
         proc = subprocess.Popen(
             args + (["annotations"] if annotations else []),
+            stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
         )
         try:
-            for line in proc.stdout:  # the child prints "ready" once streaming
+            for line in proc.stdout:  # the child prints "ready" once its outlets exist
                 if line.strip() == "ready":
                     break
             else:
                 raise RuntimeError("The replay player process did not start.")
-            yield proc
+            yield _ChildPlayer(proc)
         finally:
             try:
+                proc.stdin.close()  # end of the replay: the child closes its outlets
                 proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
+            except (subprocess.TimeoutExpired, OSError):
                 proc.kill()
                 proc.wait()
 
 
+class _ChildPlayer:
+    """The parent's handle on a player process: ``go()`` starts its stream."""
+
+    def __init__(self, proc):
+        self.proc = proc
+
+    def go(self) -> None:
+        self.proc.stdin.write("go\n")
+        self.proc.stdin.flush()
+
+
 def _player_main(argv) -> None:  # pragma: no cover - runs in the child process
-    """``python -m skeegvid.online.playback FILE NAME CHUNK [annotations]``: play FILE once."""
+    """``python -m skeegvid.online.playback FILE NAME CHUNK [annotations]``: play FILE once.
+
+    Prints "ready" once its outlets exist, streams on a "go" line on stdin,
+    and closes its outlets when stdin closes (after the decoder disconnected).
+    """
+    from .source import quiet_liblsl
+
+    quiet_liblsl()
     warnings.filterwarnings("ignore", message=".*End of file", category=RuntimeWarning)
+    import sys
+
     import mne
-    from mne_lsl.player import PlayerLSL
 
     mne.set_log_level("WARNING")
     fname, name, chunk = argv[0], argv[1], int(argv[2])
-    player = PlayerLSL(
+    player = _player_class()(
         fname, chunk_size=chunk, n_repeat=1, name=name, annotations="annotations" in argv[3:]
     ).start()
     print("ready", flush=True)
-    while player.running:
-        time.sleep(0.05)
+    try:
+        for line in sys.stdin:
+            if line.strip() == "go":
+                player.go()
+        # stdin closed: the parent is done
+    finally:
+        player.close()
 
 
 def _result(decoder, duration: float, wall: float, stop_reason) -> ReplayResult:
