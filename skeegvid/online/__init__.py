@@ -10,6 +10,7 @@ Built on mne-lsl (``pip install "skeegvid[online]"``), which ships liblsl:
   once, the K-window history latents reused;
 - :class:`OnlineDecoder` — all of it on a :class:`mne_lsl.stream.StreamLSL`
   (or a stream name), decisions with timestamps to a callback or an iterator;
+- :class:`DecisionOutlet` — every decision out as an LSL stream (``outlet=``);
 - :func:`replay` — a recording played through :class:`mne_lsl.player.PlayerLSL`
   on localhost (or pushed in-process as fast as possible) and decoded live.
 
@@ -25,6 +26,7 @@ _LAZY = {
     "ALIGNMENTS": "decoder",
     "CausalPreprocessor": "causal",
     "ChannelMismatchError": "source",
+    "DecisionOutlet": "outlet",
     "IncrementalModel": "model",
     "LatentCache": "model",
     "OnlineDecoder": "decoder",
@@ -46,6 +48,7 @@ __all__ = [
     "ALIGNMENTS",
     "CausalPreprocessor",
     "ChannelMismatchError",
+    "DecisionOutlet",
     "IncrementalModel",
     "LatentCache",
     "OnlineDecoder",

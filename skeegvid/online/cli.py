@@ -79,6 +79,13 @@ def add_online_parser(subparsers) -> argparse.ArgumentParser:
         default=5.0,
         help="seconds without samples before the stream counts as stopped",
     )
+    p.add_argument(
+        "--outlet",
+        default=None,
+        metavar="NAME",
+        help="publish every decision as an LSL stream of this name (class probabilities, "
+        "label index or -1, trial flag, segment; stamped with the window's last sample)",
+    )
     p.add_argument("--threads", type=int, default=1, metavar="N", help="torch threads")
     p.add_argument("--no-accelerate", action="store_true", help="run the network eagerly")
     p.add_argument("--json", default=None, metavar="PATH", help="write the summary here")
@@ -159,6 +166,7 @@ def run_online_cli(args: argparse.Namespace) -> int:
         accelerate=not args.no_accelerate,
         timeout=args.timeout,
         threads=args.threads,
+        outlet=args.outlet,
         picks=None if args.picks is None else [c.strip() for c in args.picks.split(",")],
     )
     try:

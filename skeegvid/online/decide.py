@@ -1,4 +1,4 @@
-"""One step of :class:`~skeegvid.online.OnlineDecoder`: preprocess a chunk, decide a window.
+"""Steps of :class:`~skeegvid.online.OnlineDecoder`: preprocess, open trials, cut and decide.
 
 The decoder is passed first: these are its methods, kept
 apart so that each module has one job. A window whose data is corrupt is
@@ -15,9 +15,9 @@ import numpy as np
 from scipy.special import log_softmax
 
 from .health import alarm, check_units, window_flags
-from .results import OnlineWarning, WindowDecision
+from .results import OnlineWarning, WindowDecision, trial_decision
 
-__all__ = ["decide_window", "preprocess"]
+__all__ = ["cut_windows", "decide_window", "preprocess", "resolve_markers"]
 
 
 def preprocess(decoder, raw: np.ndarray) -> np.ndarray:
@@ -84,3 +84,57 @@ def decide_window(decoder, seg, start: int, stop: int, received: float) -> Windo
     seg.logp.append(logp)
     seg.decisions.append(decision)
     return decision
+
+
+def resolve_markers(decoder) -> None:
+    """Open a trial segment for each marker whose samples arrived (``align="markers"``)."""
+    for description, ts, onset, label in decoder._markers.resolve(decoder.ring):
+        starts_trial = (
+            description in decoder.trial_markers
+            if decoder.trial_markers is not None
+            else label is not None
+        )
+        if decoder.align == "markers" and starts_trial:
+            start = onset + int(round(decoder.tmin * decoder.sfreq))
+            if start < decoder.ring.oldest:
+                decoder.faults_["late_marker"] += 1
+                warnings.warn(
+                    f"Marker {description!r} at t={ts:.3f} arrived after its samples "
+                    "left the buffer; its trial is skipped (raise bufsize).",
+                    OnlineWarning,
+                    stacklevel=5,
+                )
+                continue
+            for seg in decoder._segments:
+                seg.close(start)
+            decoder._new_segment(start, decoder.trial_windows, label)
+
+
+def cut_windows(decoder, received: float) -> list:
+    """Decide every window (and trial) the buffer now completes."""
+    out = []
+    while decoder._segments:
+        seg = decoder._segments[0]
+        nxt = seg.next_window()
+        if nxt is None:
+            if seg.stop is None and seg.n_windows is None:
+                break  # an open segment waits for more samples
+            decoder._segments.popleft()
+            if decoder.align == "markers" and seg.logp:  # a trial ended
+                out.append(trial_decision(seg, decoder.classes_, decoder.decision))
+            continue
+        start, stop = nxt
+        if stop > decoder.ring.n_total:
+            break
+        if start < decoder.ring.oldest:
+            seg.n_cut += 1  # fell out of the buffer (a marker far in the past)
+            decoder.n_skipped_ += 1
+            warnings.warn(
+                f"The window at samples {start}:{stop} left the buffer before it could "
+                f"be decided; it is skipped ({decoder.n_skipped_} so far; raise bufsize).",
+                OnlineWarning,
+                stacklevel=5,
+            )
+            continue
+        out.append(decoder._decide(seg, start, stop, received))
+    return out

@@ -10,7 +10,6 @@ encoder run per window) → :class:`WindowDecision`, per trial a
 from __future__ import annotations
 
 import time
-import warnings
 from collections import Counter, deque
 
 import numpy as np
@@ -18,15 +17,13 @@ import numpy as np
 from .._runtime import TorchThreads
 from .buffer import SampleRing, WindowSchedule
 from .causal import make_causal
-from .decide import decide_window, preprocess
+from .decide import cut_windows, decide_window, preprocess, resolve_markers
 from .health import check_chunk, check_gap, check_rate
 from .markers import MarkerTrack
 from .model import IncrementalModel, split_estimator
 from .results import (
-    OnlineWarning,
     WindowDecision,
     latency_summary,
-    trial_decision,
 )
 
 __all__ = ["ALIGNMENTS", "OnlineDecoder"]
@@ -78,6 +75,9 @@ class OnlineDecoder:
         See :class:`IncrementalModel`.
     callback : callable, optional
         Called with every :class:`WindowDecision` and :class:`TrialDecision`.
+    outlet : str, optional
+        Publish every decision as an LSL stream of this name
+        (:class:`~skeegvid.online.outlet.DecisionOutlet`).
     gap_tolerance, max_fill : float, default=0.1, 1.0
         Missing timestamps tolerated before a gap is reported; gaps up to
         ``max_fill`` s are filled (see :mod:`.health`), longer ones restart.
@@ -108,6 +108,8 @@ class OnlineDecoder:
     window_size, n_chans : int
     preprocessor : CausalPreprocessor
     model : IncrementalModel
+    decision_outlet : DecisionOutlet or None
+        The LSL outlet of the decisions (``outlet=``).
     history : list
         Every decision so far.
     stop_reason : str or None
@@ -145,6 +147,7 @@ class OnlineDecoder:
         cache: bool = True,
         accelerate: bool = True,
         callback=None,
+        outlet: str | None = None,
         gap_tolerance: float = 0.1,
         max_fill: float = 1.0,
         max_repaired: float = 0.25,
@@ -171,6 +174,7 @@ class OnlineDecoder:
         self.trial_markers = None if trial_markers is None else {str(m) for m in trial_markers}
         self.unit_scale = float(unit_scale)
         self.callback = callback
+        self.decision_outlet = None
         self.record = bool(record)
         self.gap_tolerance, self.max_fill = float(gap_tolerance), float(max_fill)
         self.max_repaired = float(max_repaired)
@@ -204,6 +208,10 @@ class OnlineDecoder:
         capacity = max(int(bufsize * self.sfreq), 4 * self.window_size)
         self.ring = SampleRing(self.n_chans, capacity)
         self._labels = {str(c): c for c in self.classes_}
+        if outlet is not None:
+            from .outlet import DecisionOutlet
+
+            self.decision_outlet = DecisionOutlet(outlet, self.classes_)
         self.reset()
 
     # -- state --------------------------------------------------------------------
@@ -296,6 +304,8 @@ class OnlineDecoder:
 
     def _emit(self, out: list) -> list:
         self.history.extend(out)
+        for decision in out if self.decision_outlet is not None else ():
+            self.decision_outlet.push(decision)
         for decision in out if self.callback is not None else ():
             self.callback(decision)
         return out
@@ -311,54 +321,10 @@ class OnlineDecoder:
             self._new_segment(start, None, None)
 
     def _resolve_markers(self) -> None:
-        for description, ts, onset, label in self._markers.resolve(self.ring):
-            starts_trial = (
-                description in self.trial_markers
-                if self.trial_markers is not None
-                else label is not None
-            )
-            if self.align == "markers" and starts_trial:
-                start = onset + int(round(self.tmin * self.sfreq))
-                if start < self.ring.oldest:
-                    self.faults_["late_marker"] += 1
-                    warnings.warn(
-                        f"Marker {description!r} at t={ts:.3f} arrived after its samples "
-                        "left the buffer; its trial is skipped (raise bufsize).",
-                        OnlineWarning,
-                        stacklevel=4,
-                    )
-                    continue
-                for seg in self._segments:
-                    seg.close(start)
-                self._new_segment(start, self.trial_windows, label)
+        resolve_markers(self)
 
     def _cut(self, received: float) -> list:
-        out = []
-        while self._segments:
-            seg = self._segments[0]
-            nxt = seg.next_window()
-            if nxt is None:
-                if seg.stop is None and seg.n_windows is None:
-                    break  # an open segment waits for more samples
-                self._segments.popleft()
-                if self.align == "markers" and seg.logp:  # a trial ended
-                    out.append(trial_decision(seg, self.classes_, self.decision))
-                continue
-            start, stop = nxt
-            if stop > self.ring.n_total:
-                break
-            if start < self.ring.oldest:
-                seg.n_cut += 1  # fell out of the buffer (a marker far in the past)
-                self.n_skipped_ += 1
-                warnings.warn(
-                    f"The window at samples {start}:{stop} left the buffer before it could "
-                    f"be decided; it is skipped ({self.n_skipped_} so far; raise bufsize).",
-                    OnlineWarning,
-                    stacklevel=4,
-                )
-                continue
-            out.append(self._decide(seg, start, stop, received))
-        return out
+        return cut_windows(self, received)
 
     def _decide(self, seg, start: int, stop: int, received: float) -> WindowDecision:
         return decide_window(self, seg, start, stop, received)
@@ -446,6 +412,8 @@ class OnlineDecoder:
         """Disconnect the streams this decoder opened; give back torch's thread count."""
         if self.source is not None:
             self.source.close()
+        if self.decision_outlet is not None:
+            self.decision_outlet.close()
         if self._threads is not None:
             self._threads.__exit__(None, None, None)
             self._threads = None
