@@ -164,6 +164,7 @@ class CausalPreprocessor:
             RobustClipper,
             Smoother,
         )
+        from .training import CausalBandPass
 
         params: dict = {}
         for name, step in _flatten(steps):
@@ -175,6 +176,10 @@ class CausalPreprocessor:
                 continue  # always on
             if isinstance(step, RobustClipper):
                 params["clip_z"] = float(step.z)
+            elif isinstance(step, CausalBandPass):  # trained as deployed: its own chain
+                chain = step.chain()
+                params.update(sos=chain.sos, clip_z=chain.clip_z, smoothing=chain.smoothing)
+                passes, block_size = chain.passes, chain.block_size
             elif isinstance(step, BandPassFilter):
                 params["sos"] = step.sos_
             elif isinstance(step, Smoother):

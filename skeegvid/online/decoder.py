@@ -183,6 +183,10 @@ class OnlineDecoder:
         self.preprocessor = make_causal(
             preprocessing, steps, self.n_chans, self.window_size, passes
         )
+        if isinstance(preprocessing, str):  # "auto": the model's own steps, made causal
+            from .training import warn_if_zero_phase
+
+            warn_if_zero_phase(steps, stacklevel=3)
         self.model = IncrementalModel(decoder, cache=cache, accelerate=accelerate)
         self.source = None
         self._clock = None

@@ -21,6 +21,7 @@ def make_preprocessing(
     clip_z: float | None = 5.0,
     smoothing: int | None = 3,
     standardize: bool = True,
+    causal: bool = False,
 ) -> Pipeline:
     """The study's fixed preprocessing (method §3) as a scikit-learn Pipeline.
 
@@ -51,6 +52,12 @@ def make_preprocessing(
         Kernel size of :class:`Smoother`; None or 1 means no smoothing.
     standardize : bool, default=True
         Whether to end with :class:`ChannelStandardizer`.
+    causal : bool, default=False
+        Train as deployed online: the ``"bandpass"`` step is
+        :class:`~skeegvid.online.training.CausalBandPass`, which repairs,
+        clips, band-passes and smooths each trial causally, exactly as
+        :class:`~skeegvid.online.OnlineDecoder` does (``"repair"``, ``"clip"``
+        and ``"smooth"`` become identities, so the step names stay).
 
     Returns
     -------
@@ -74,6 +81,21 @@ def make_preprocessing(
     >>> pipe.fit_transform(X).shape
     (4, 3, 500)
     """
+    if causal:
+        from ..online.training import CausalBandPass
+
+        step = CausalBandPass(
+            sfreq, l_freq=l_freq, h_freq=h_freq, order=order, clip_z=clip_z, smoothing=smoothing
+        )
+        return Pipeline(
+            [
+                ("repair", _identity()),
+                ("clip", _identity()),
+                ("bandpass", step),
+                ("smooth", _identity()),
+                ("standardize", ChannelStandardizer() if standardize else _identity()),
+            ]
+        )
     return Pipeline(
         [
             ("repair", NonFiniteRepair(keep_epochs=True)),

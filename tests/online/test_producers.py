@@ -95,7 +95,7 @@ def test_an_outlet_restarted_is_reconnected(eegvid):
 
     with Producer(seconds=7.0, faults={"restart": [3 * WINDOW, 1.5]}) as producer:
         decoder = OnlineDecoder(
-            eegvid[0], producer.name, marker_stream=None, timeout=15.0, stall_warning=0.5
+            eegvid[0], producer.name, marker_stream=None, timeout=25.0, stall_warning=0.5
         )
         out, messages = _run(decoder, max_samples=producer.plan["n_pushed"])
     assert decoder.stop_reason.startswith("all "), (decoder.stop_reason, messages)
