@@ -4,6 +4,8 @@ Built on mne-lsl (``pip install "skeegvid[online]"``), which ships liblsl:
 
 - :class:`CausalPreprocessor` — the study's preprocessing, causal, with the
   filter state carried across chunks (same parameters as the fitted Pipeline);
+- :class:`CausalBandPass` — that chain as a training step
+  (``make_preprocessing(sfreq, causal=True)``: trained as deployed);
 - :class:`SampleRing` / :class:`WindowSchedule` — the ring buffer that cuts
   1-s windows as samples arrive, back to back or from each marker;
 - :class:`IncrementalModel` / :class:`LatentCache` — each new window encoded
@@ -24,6 +26,7 @@ import importlib
 #: Public name -> module (imported on first use: ``skeegvid online --help`` stays light).
 _LAZY = {
     "ALIGNMENTS": "decoder",
+    "CausalBandPass": "training",
     "CausalPreprocessor": "causal",
     "ChannelMismatchError": "source",
     "DecisionOutlet": "outlet",
@@ -46,6 +49,7 @@ _LAZY = {
 
 __all__ = [
     "ALIGNMENTS",
+    "CausalBandPass",
     "CausalPreprocessor",
     "ChannelMismatchError",
     "DecisionOutlet",
