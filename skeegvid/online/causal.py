@@ -157,14 +157,10 @@ class CausalPreprocessor:
         """
         from sklearn.preprocessing import FunctionTransformer
 
-        from ..preprocessing import (
-            BandPassFilter,
-            ChannelStandardizer,
-            NonFiniteRepair,
-            RobustClipper,
-            Smoother,
-        )
-        from .training import CausalBandPass
+        # the submodules, not the package: its pipeline module imports online.training
+        from ..preprocessing.cleaning import NonFiniteRepair, RobustClipper
+        from ..preprocessing.filtering import BandPassFilter, Smoother
+        from ..preprocessing.standardization import ChannelStandardizer
 
         params: dict = {}
         for name, step in _flatten(steps):
@@ -176,7 +172,7 @@ class CausalPreprocessor:
                 continue  # always on
             if isinstance(step, RobustClipper):
                 params["clip_z"] = float(step.z)
-            elif isinstance(step, CausalBandPass):  # trained as deployed: its own chain
+            elif callable(getattr(step, "chain", None)):  # CausalBandPass: trained as deployed
                 chain = step.chain()
                 params.update(sos=chain.sos, clip_z=chain.clip_z, smoothing=chain.smoothing)
                 passes, block_size = chain.passes, chain.block_size

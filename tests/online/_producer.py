@@ -10,7 +10,8 @@ seconds]: nothing is sent for that long, then the late chunks come),
 same source id after that long; the samples of the down time never come).
 
 Chunks of 1-32 samples, sent at their time plus a jitter of up to 10 ms,
-stamped on the LSL clock at the nominal rate (plus ``ts_jitter`` s of noise).
+stamped on the LSL clock at the nominal rate (plus ``ts_jitter`` s of noise;
+all alike with ``constant_ts``).
 Prints ``plan {"n_pushed": ...}`` first, then waits for a consumer, streams,
 prints ``done`` and keeps the outlet open until stdin closes (at most 60 s).
 """
@@ -83,6 +84,8 @@ def main(cfg) -> None:
             outlet.wait_for_consumers(60)  # the decoder's inlet recovers by source id
         stamps = t0 + np.arange(a, a + s) / sfreq
         stamps += rng.normal(0, cfg.get("ts_jitter", 0.0), s)
+        if cfg.get("constant_ts"):  # a device that stamps every sample alike
+            stamps[:] = t0
         wait = stamps[-1] + rng.uniform(0, 0.01) - local_clock()
         if wait > 0:
             time.sleep(wait)

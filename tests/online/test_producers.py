@@ -90,6 +90,17 @@ def test_irregular_chunks_a_lost_chunk_nan_samples_and_a_stall(eegvid):
     assert "declares" not in messages  # the timestamps keep the nominal rate
 
 
+def test_constant_timestamps_lose_no_sample(eegvid):
+    from skeegvid.online import OnlineDecoder
+
+    with Producer(seconds=6.0, constant_ts=True) as producer:
+        decoder = OnlineDecoder(eegvid[0], producer.name, marker_stream=None, timeout=8.0)
+        out, messages = _run(decoder, max_samples=producer.plan["n_pushed"])
+    assert decoder.stop_reason.startswith("all "), (decoder.stop_reason, messages)
+    assert [d.start for d in out] == [i * WINDOW for i in range(6)]
+    assert "timestamps do not advance" in messages  # and the user is told
+
+
 def test_an_outlet_restarted_is_reconnected(eegvid):
     from skeegvid.online import OnlineDecoder
 
