@@ -123,7 +123,8 @@ class OnlineDecoder:
         Health flags: ``"bad_timestamps"`` (chunks dropped), ``"nonfinite"``
         and ``"repaired"`` (flagged decisions), ``"filter_reset"``,
         ``"out_of_range"`` (values beyond the chain's ``max_abs``), ``"rate"``
-        (drift episodes), ``"late_marker"`` (trials skipped).
+        (drift episodes), ``"late_marker"`` (trials skipped), ``"reconnect"``
+        (a restarted outlet reconnected).
     measured_sfreq_ : float or None
         The rate the timestamps show over the last ``rate_span`` seconds.
     compute_s_ : float

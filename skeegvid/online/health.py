@@ -140,8 +140,9 @@ def check_rate(decoder, timestamps: np.ndarray) -> None:
     "1-s" windows without a word; a warning says so past ``rate_tolerance``
     (relative). The measured rate is kept in ``measured_sfreq_``.
     """
-    track = decoder._rate_track
-    track.append((decoder.ring.n_total + timestamps.size - 1, float(timestamps[-1])))
+    track, n0 = decoder._rate_track, decoder.ring.n_total
+    track.append((n0, float(timestamps[0])))  # one chunk alone can span the whole check
+    track.append((n0 + timestamps.size - 1, float(timestamps[-1])))
     need = decoder.rate_span * decoder.sfreq
     while len(track) > 2 and track[-1][0] - track[1][0] >= need:
         track.popleft()
@@ -153,7 +154,8 @@ def check_rate(decoder, timestamps: np.ndarray) -> None:
     off = not abs(rate / decoder.sfreq - 1) <= decoder.rate_tolerance
     if off and "rate" not in decoder._alarms:
         decoder.faults_["rate"] += 1  # one per episode
-    shown = "do not advance" if not np.isfinite(rate) else f"run at {rate:.4g} Hz"
+    stuck = not rate < 100 * decoder.sfreq  # inf, or only the clock correction moves
+    shown = "do not advance" if stuck else f"run at {rate:.4g} Hz"
     alarm(
         decoder,
         "rate",

@@ -187,6 +187,8 @@ class LSLSource:
         timeout: float = 5.0,
     ):
         self.stream, self._owned = _connect(stream, bufsize, timeout, "EEG")
+        self._bufsize, self._timeout = bufsize, timeout
+        self._uid = _uid(self.stream)
         self.markers = None
         self._owned_markers = False
         try:
@@ -235,6 +237,51 @@ class LSLSource:
             self.markers, self._owned_markers = _connect(marker_stream, 1000, timeout, "marker")
         self._marker_reader = _Reader(self.markers)
 
+    def restarted(self) -> bool:
+        """Whether the outlet was restarted: its name and source id now have another uid.
+
+        liblsl's own recovery of a restarted outlet sometimes never comes (seen
+        on a loaded machine); for a stream this source opened, the decoder's
+        loop then reconnects (:meth:`reconnect`).
+        """
+        if not self._owned or self._uid is None:
+            return False
+        from mne_lsl.lsl import resolve_streams
+
+        try:
+            found = resolve_streams(
+                timeout=0.3, name=self.stream.name, source_id=self.stream.source_id
+            )
+        except Exception:  # a half-torn-down stream: nothing to say
+            return False
+        return any(info.uid != self._uid for info in found)
+
+    def reconnect(self) -> None:
+        """Open a new inlet on the (restarted) stream of the same name and source id.
+
+        Raises
+        ------
+        ChannelMismatchError
+            If the restarted stream has other channels.
+        """
+        from mne_lsl.stream import StreamLSL
+
+        name, source_id, names = self.stream.name, self.stream.source_id, self.stream.ch_names
+        try:
+            self.stream.disconnect()
+        except Exception:  # already gone
+            pass
+        obj = StreamLSL(self._bufsize, name=name, source_id=source_id)
+        obj.connect(
+            acquisition_delay=None, processing_flags=list(PROCESSING_FLAGS), timeout=self._timeout
+        )
+        self.stream, self._uid = obj, _uid(obj)
+        if list(obj.ch_names) != list(names):
+            raise ChannelMismatchError(
+                f"Stream {name!r} restarted with channels {obj.ch_names}, not {names}."
+            )
+        self.reader = _Reader(obj, self.picks)
+
     @property
     def connected(self) -> bool:
         """Whether the EEG stream is still connected."""
@@ -269,6 +316,13 @@ class LSLSource:
         self._owned = self._owned_markers = False
 
 
+def _uid(stream) -> str | None:
+    try:
+        return stream.sinfo.uid
+    except Exception:  # no stream info (a stream object of another kind)
+        return None
+
+
 def _match_channels(stream_names, n_chans: int, ch_names, picks, name) -> list[int]:
     names = list(stream_names)
     if picks is not None:
@@ -300,7 +354,8 @@ def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: floa
     source = decoder.source
     began = last_data = time.monotonic()
     stalled = False
-    n_received = 0
+    n_received, checked = 0, began
+    decoder.stop_reason = None
     while True:
         now = time.monotonic()
         if duration is not None and now - began >= duration:
@@ -317,6 +372,8 @@ def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: floa
                 stacklevel=3,
             )
             break
+        if decoder.stop_reason is not None:  # set by a failed reconnection
+            break
         chunk, markers = source.pull()
         for description, ts in markers:
             decoder.add_marker(description, ts)
@@ -331,6 +388,10 @@ def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: floa
                     stacklevel=3,
                 )
                 break
+            if idle >= decoder.stall_warning and now - checked >= 1.0:
+                checked = now
+                if _reconnect(decoder, source):
+                    continue
             if idle >= decoder.stall_warning and not stalled:
                 stalled = True
                 warnings.warn(
@@ -367,3 +428,22 @@ def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: floa
         n_received += data.shape[1]
         yield from decoder.push(data, ts)
     yield from decoder.flush()
+
+
+def _reconnect(decoder, source) -> bool:
+    """Reconnect to a restarted outlet (see :meth:`LSLSource.restarted`); True if done."""
+    if not source.restarted():
+        return False
+    decoder.faults_["reconnect"] += 1
+    warnings.warn(
+        f"Stream {source.stream.name!r} was restarted (a new outlet with the same source "
+        "id): reconnecting; the hole in its timestamps restarts the filters.",
+        OnlineWarning,
+        stacklevel=4,
+    )
+    try:
+        source.reconnect()
+    except (RuntimeError, ChannelMismatchError) as err:
+        decoder.stop_reason = f"the restarted stream could not be used: {err}"
+        warnings.warn(f"{decoder.stop_reason}; decoding stops.", OnlineWarning, stacklevel=4)
+    return True

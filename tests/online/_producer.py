@@ -83,10 +83,10 @@ def main(cfg) -> None:
             outlet = _outlet(cfg)
             outlet.wait_for_consumers(60)  # the decoder's inlet recovers by source id
         stamps = t0 + np.arange(a, a + s) / sfreq
+        wait = stamps[-1] + rng.uniform(0, 0.01) - local_clock()
         stamps += rng.normal(0, cfg.get("ts_jitter", 0.0), s)
         if cfg.get("constant_ts"):  # a device that stamps every sample alike
             stamps[:] = t0
-        wait = stamps[-1] + rng.uniform(0, 0.01) - local_clock()
         if wait > 0:
             time.sleep(wait)
         outlet.push_chunk(np.ascontiguousarray(data[a : a + s], dtype=np.float32), stamps)

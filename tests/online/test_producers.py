@@ -55,6 +55,7 @@ class Producer:
         try:
             self.proc.stdin.close()
             self.proc.wait(timeout=10)
+            self.proc.stdout.close()
         except Exception:
             self.proc.kill()
             self.proc.wait()
