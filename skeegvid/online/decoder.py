@@ -349,7 +349,7 @@ class OnlineDecoder:
         ------
         WindowDecision or TrialDecision
         """
-        from .source import poll_stream
+        from .loop import poll_stream
 
         if self.source is None:
             raise RuntimeError("This decoder has no stream; feed it with push().")

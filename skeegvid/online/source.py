@@ -12,19 +12,14 @@ timestamps, which a device may repeat or round; a stream with its own
 acquisition thread is read under its lock, so a sample is neither read twice
 nor missed. When the decoder fell so far behind that the buffer overflowed,
 the loss is reported: counted as dropped on the first read, and afterwards
-seen as a gap in the timestamps.
+seen as a gap in the timestamps. The loop over a source is in :mod:`.loop`.
 """
 
 from __future__ import annotations
 
-import time
-import warnings
-
 import numpy as np
 
-from .results import OnlineWarning
-
-__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "poll_stream", "quiet_liblsl"]
+__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "quiet_liblsl"]
 
 #: Processing flags of the inlets skeegvid opens: clock synchronisation only.
 PROCESSING_FLAGS = ("clocksync",)
@@ -254,7 +249,13 @@ class LSLSource:
             )
         except Exception:  # a half-torn-down stream: nothing to say
             return False
-        return any(info.uid != self._uid for info in found)
+        new = [info.uid for info in found if info.uid != self._uid]
+        if new and self.reader.manual:
+            self.stream.acquire()  # liblsl recovered after all? then keep its inlet
+            if self.stream.n_new_samples:
+                self._uid = new[0]
+                return False
+        return bool(new)
 
     def reconnect(self) -> None:
         """Open a new inlet on the (restarted) stream of the same name and source id.
@@ -309,11 +310,31 @@ class LSLSource:
             (self.markers, getattr(self, "_owned_markers", False)),
         ):
             if stream is not None and owned:
+                _destroy_inlet(stream)
                 try:
                     stream.disconnect()
                 except Exception:  # already gone
                     pass
         self._owned = self._owned_markers = False
+
+
+def _destroy_inlet(stream) -> None:
+    """Destroy a StreamLSL's inlet without ``close_stream`` first.
+
+    mne-lsl closes the stream, then destroys the inlet: liblsl's receiver
+    thread can see the closed socket first and log "ERR| Stream transmission
+    broke off ... re-connecting" at a normal end. Destroyed directly, the
+    inlet shuts its receiver down first (the later ``disconnect`` skips it).
+    """
+    try:
+        from mne_lsl.lsl.load_liblsl import lib
+
+        inlet = stream._inlet
+        with inlet._lock:
+            obj, inlet._obj = inlet._obj, None
+        lib.lsl_destroy_inlet(obj)
+    except Exception:  # another mne-lsl layout: its own disconnect does it
+        pass
 
 
 def _uid(stream) -> str | None:
@@ -347,103 +368,3 @@ def _match_channels(stream_names, n_chans: int, ch_names, picks, name) -> list[i
         f"fitted on {n_chans}{known}. Pass picks=[...] (CLI: --picks) with the stream's "
         "channels in the model's order."
     )
-
-
-def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: float = 0.001):
-    """The decoder's loop over its LSL source (see :meth:`OnlineDecoder.decisions`)."""
-    source = decoder.source
-    began = last_data = time.monotonic()
-    stalled = False
-    n_received, checked = 0, began
-    decoder.stop_reason = None
-    while True:
-        now = time.monotonic()
-        if duration is not None and now - began >= duration:
-            decoder.stop_reason = f"duration of {duration:g} s reached"
-            break
-        if max_samples is not None and n_received >= max_samples:
-            decoder.stop_reason = f"all {max_samples} samples received"
-            break
-        if not source.connected:
-            decoder.stop_reason = "the stream was disconnected"
-            warnings.warn(
-                f"Stream {source.stream!r}: disconnected; decoding stops.",
-                OnlineWarning,
-                stacklevel=3,
-            )
-            break
-        if decoder.stop_reason is not None:  # set by a failed reconnection
-            break
-        chunk, markers = source.pull()
-        for description, ts in markers:
-            decoder.add_marker(description, ts)
-        if chunk is None:
-            idle = now - last_data
-            if idle >= decoder.timeout:
-                decoder.stop_reason = f"no samples for {decoder.timeout:g} s: the stream stopped"
-                warnings.warn(
-                    f"Stream {source.stream.name!r} sent no samples for "
-                    f"{decoder.timeout:g} s; decoding stops after {n_received} samples.",
-                    OnlineWarning,
-                    stacklevel=3,
-                )
-                break
-            if idle >= decoder.stall_warning and now - checked >= 1.0:
-                checked = now
-                if _reconnect(decoder, source):
-                    continue
-            if idle >= decoder.stall_warning and not stalled:
-                stalled = True
-                warnings.warn(
-                    f"Stream {source.stream.name!r} sent no samples for {idle:.1f} s "
-                    f"(delayed?); waiting up to timeout={decoder.timeout:g} s.",
-                    OnlineWarning,
-                    stacklevel=3,
-                )
-            time.sleep(poll_interval)
-            continue
-        if stalled:
-            warnings.warn(
-                f"Stream {source.stream.name!r} resumed after {now - last_data:.1f} s; "
-                "the late windows are decided now (see their lag).",
-                OnlineWarning,
-                stacklevel=3,
-            )
-            stalled = False
-        last_data = now
-        data, ts = chunk
-        lost = source.reader.n_lost
-        if lost:
-            first = decoder._last_ts is None
-            if first:  # no earlier timestamp: the gap check cannot count them
-                decoder.n_dropped_ += lost
-            warnings.warn(
-                f"Stream {source.stream.name!r}: {lost + data.shape[1]} new samples but its "
-                f"buffer held {data.shape[1]}: {lost} were lost "
-                + ("before the first read" if first else "(the decoder fell behind)")
-                + "; raise bufsize, or start decoding sooner.",
-                OnlineWarning,
-                stacklevel=3,
-            )
-        n_received += data.shape[1]
-        yield from decoder.push(data, ts)
-    yield from decoder.flush()
-
-
-def _reconnect(decoder, source) -> bool:
-    """Reconnect to a restarted outlet (see :meth:`LSLSource.restarted`); True if done."""
-    if not source.restarted():
-        return False
-    decoder.faults_["reconnect"] += 1
-    warnings.warn(
-        f"Stream {source.stream.name!r} was restarted (a new outlet with the same source "
-        "id): reconnecting; the hole in its timestamps restarts the filters.",
-        OnlineWarning,
-        stacklevel=4,
-    )
-    try:
-        source.reconnect()
-    except (RuntimeError, ChannelMismatchError) as err:
-        decoder.stop_reason = f"the restarted stream could not be used: {err}"
-        warnings.warn(f"{decoder.stop_reason}; decoding stops.", OnlineWarning, stacklevel=4)
-    return True

@@ -107,14 +107,16 @@ def test_an_outlet_restarted_is_reconnected(eegvid):
 
     with Producer(seconds=7.0, faults={"restart": [3 * WINDOW, 1.5]}) as producer:
         decoder = OnlineDecoder(
-            eegvid[0], producer.name, marker_stream=None, timeout=25.0, stall_warning=0.5
+            eegvid[0], producer.name, marker_stream=None, timeout=8.0, stall_warning=0.5
         )
-        out, messages = _run(decoder, max_samples=producer.plan["n_pushed"])
-    assert decoder.stop_reason.startswith("all "), (decoder.stop_reason, messages)
+        # it ends when the producer is done (8 s without samples): samples in
+        # flight at a reconnection may be lost, so their count is not waited for
+        out, messages = _run(decoder)
+    assert "the stream stopped" in decoder.stop_reason, (decoder.stop_reason, messages)
     assert "history restart" in messages  # the 1.5-s hole is more than max_fill
     before = [d for d in out if d.segment == 0]
     after = [d for d in out if d.segment == 1]
-    assert [d.start for d in before] == [0, 64, 128] and len(after) >= 2
+    assert [d.start for d in before] == [0, 64, 128] and len(after) >= 2, messages
     assert all(d.valid for d in out)
 
 
