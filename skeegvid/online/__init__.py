@@ -4,12 +4,15 @@ Built on mne-lsl (``pip install "skeegvid[online]"``), which ships liblsl:
 
 - :class:`CausalPreprocessor` — the study's preprocessing, causal, with the
   filter state carried across chunks (same parameters as the fitted Pipeline);
+- :class:`CausalBandPass` — that chain as a training step
+  (``make_preprocessing(sfreq, causal=True)``: trained as deployed);
 - :class:`SampleRing` / :class:`WindowSchedule` — the ring buffer that cuts
   1-s windows as samples arrive, back to back or from each marker;
 - :class:`IncrementalModel` / :class:`LatentCache` — each new window encoded
   once, the K-window history latents reused;
 - :class:`OnlineDecoder` — all of it on a :class:`mne_lsl.stream.StreamLSL`
   (or a stream name), decisions with timestamps to a callback or an iterator;
+- :class:`DecisionOutlet` — every decision out as an LSL stream (``outlet=``);
 - :func:`replay` — a recording played through :class:`mne_lsl.player.PlayerLSL`
   on localhost (or pushed in-process as fast as possible) and decoded live.
 
@@ -23,8 +26,10 @@ import importlib
 #: Public name -> module (imported on first use: ``skeegvid online --help`` stays light).
 _LAZY = {
     "ALIGNMENTS": "decoder",
+    "CausalBandPass": "training",
     "CausalPreprocessor": "causal",
     "ChannelMismatchError": "source",
+    "DecisionOutlet": "outlet",
     "IncrementalModel": "model",
     "LatentCache": "model",
     "OnlineDecoder": "decoder",
@@ -44,8 +49,10 @@ _LAZY = {
 
 __all__ = [
     "ALIGNMENTS",
+    "CausalBandPass",
     "CausalPreprocessor",
     "ChannelMismatchError",
+    "DecisionOutlet",
     "IncrementalModel",
     "LatentCache",
     "OnlineDecoder",

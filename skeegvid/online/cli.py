@@ -79,6 +79,13 @@ def add_online_parser(subparsers) -> argparse.ArgumentParser:
         default=5.0,
         help="seconds without samples before the stream counts as stopped",
     )
+    p.add_argument(
+        "--outlet",
+        default=None,
+        metavar="NAME",
+        help="publish every decision as an LSL stream of this name (class probabilities, "
+        "label index or -1, trial flag, segment; stamped with the window's last sample)",
+    )
     p.add_argument("--threads", type=int, default=1, metavar="N", help="torch threads")
     p.add_argument("--no-accelerate", action="store_true", help="run the network eagerly")
     p.add_argument("--json", default=None, metavar="PATH", help="write the summary here")
@@ -128,6 +135,11 @@ def _summary_lines(summary: dict) -> list[str]:
             f"lag (stream timestamp of the last sample -> decision): median "
             f"{lag['median_ms']:.1f} ms, p95 {lag['p95_ms']:.1f} ms"
         )
+    if summary.get("n_trial_markers") is not None:
+        lines.append(
+            f"trials decided: {summary['n_trials']} of the {summary['n_trial_markers']} "
+            "in the recording"
+        )
     for level in ("window", "trial"):
         acc = summary.get(f"{level}_accuracy")
         if acc is not None:
@@ -142,8 +154,9 @@ def _summary_lines(summary: dict) -> list[str]:
 def run_online_cli(args: argparse.Namespace) -> int:
     """Run the ``online`` sub-command; returns the exit code (2 on a clear input error)."""
     from .._runtime import TorchThreads
-    from .source import ChannelMismatchError
+    from .source import ChannelMismatchError, quiet_liblsl
 
+    quiet_liblsl()
     show, accuracy = _printer(args.quiet)
     params = dict(
         tmin=args.tmin,
@@ -153,6 +166,7 @@ def run_online_cli(args: argparse.Namespace) -> int:
         accelerate=not args.no_accelerate,
         timeout=args.timeout,
         threads=args.threads,
+        outlet=args.outlet,
         picks=None if args.picks is None else [c.strip() for c in args.picks.split(",")],
     )
     try:
@@ -160,6 +174,11 @@ def run_online_cli(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(), TorchThreads(None):
             _show_online_warnings()
             summary = _replay(args, params, show) if args.replay else _live(args, params, show)
+    except ImportError as err:
+        if "mne-lsl" not in str(err):
+            raise
+        print(err, file=sys.stderr)  # mne-lsl missing: the message says what to install
+        return 2
     except (ChannelMismatchError, ValueError, RuntimeError, FileNotFoundError, TypeError) as err:
         print(f"skeegvid online: error: {err}", file=sys.stderr)
         return 2

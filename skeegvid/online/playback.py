@@ -16,13 +16,12 @@ import copy
 import time
 import uuid
 import warnings
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.special import softmax
 
-from .results import RunningAccuracy, latency_summary
+from .results import OnlineWarning, RunningAccuracy, latency_summary
 
 __all__ = ["ReplayResult", "offline_reference", "read_recording", "replay", "trials_to_raw"]
 
@@ -106,6 +105,9 @@ class ReplayResult:
     n_dropped : int
         Samples the stream dropped (gaps in its timestamps).
     stop_reason : str or None
+    n_trial_markers : int or None
+        Trials the recording holds (markers naming a class), for a
+        marker-aligned replay: ``len(trials)`` should equal it.
     decoder : OnlineDecoder
     """
 
@@ -121,6 +123,7 @@ class ReplayResult:
     realtime_factor: float
     n_dropped: int
     stop_reason: str | None = None
+    n_trial_markers: int | None = None
     decoder: object = field(default=None, repr=False)
 
     def summary(self) -> dict:
@@ -143,6 +146,7 @@ class ReplayResult:
                 "realtime_factor",
                 "n_dropped",
                 "stop_reason",
+                "n_trial_markers",
             )
         } | {"n_windows": len(self.windows), "n_trials": len(self.trials)}
 
@@ -209,7 +213,17 @@ def replay(
         decoder.flush()
         stop_reason = "end of the recording"
     wall = time.perf_counter() - began
-    return _result(decoder, duration, wall, stop_reason)
+    result = _result(decoder, duration, wall, stop_reason)
+    if decoder.align == "markers":
+        result.n_trial_markers = sum(str(d) in decoder._labels for d in raw.annotations.description)
+        if len(result.trials) < result.n_trial_markers:
+            warnings.warn(
+                f"{len(result.trials)} of the recording's {result.n_trial_markers} trials "
+                f"were decided ({stop_reason}).",
+                OnlineWarning,
+                stacklevel=2,
+            )
+    return result
 
 
 def _picks(raw, decoder) -> list[int]:
@@ -227,7 +241,9 @@ def _replay_lsl(estimator, raw, chunk_size, callback, name, params, player_proce
     name = name or f"skeegvid-replay-{uuid.uuid4().hex[:8]}"
     has_markers = len(raw.annotations) > 0
     params = {"timeout": 1.5, "stall_warning": 1.5, "record": True} | params
-    with _player(raw, chunk_size, name, has_markers, player_process):
+    from .player import player
+
+    with player(raw, chunk_size, name, has_markers, player_process) as played:
         decoder = OnlineDecoder(
             estimator,
             name,
@@ -236,77 +252,11 @@ def _replay_lsl(estimator, raw, chunk_size, callback, name, params, player_proce
             **params,
         )
         try:
-            with warnings.catch_warnings():
-                # the end of a replay is the stream stopping: expected here
-                warnings.filterwarnings("ignore", message=".*sent no samples")
-                decoder.run(max_samples=raw.n_times)
+            played.go()  # the decoder is connected: nothing is played before it listens
+            decoder.run(max_samples=raw.n_times)
         finally:
-            decoder.close()
+            decoder.close()  # the inlets go first: the player's end is no broken stream
     return decoder, decoder.stop_reason
-
-
-@contextmanager
-def _player(raw, chunk_size: int, name: str, annotations: bool, child: bool):
-    """A PlayerLSL on localhost, in this process (a thread) or in a child process."""
-    if not child:
-        from mne_lsl.player import PlayerLSL
-
-        with warnings.catch_warnings():
-            # mne-lsl warns when the last chunk is empty; harmless for a replay.
-            warnings.filterwarnings("ignore", message=".*End of file", category=RuntimeWarning)
-            player = PlayerLSL(
-                raw, chunk_size=chunk_size, n_repeat=1, name=name, annotations=annotations
-            ).start()
-            try:
-                yield player
-            finally:
-                if player.running:
-                    player.stop()
-        return
-    import subprocess
-    import sys
-    import tempfile
-    from pathlib import Path
-
-    with tempfile.TemporaryDirectory(prefix="skeegvid-replay-") as tmp:
-        fname = str(Path(tmp) / "replay_raw.fif")
-        raw.save(fname, verbose=False)
-        args = [sys.executable, "-m", "skeegvid.online.playback", fname, name, str(chunk_size)]
-        proc = subprocess.Popen(
-            args + (["annotations"] if annotations else []),
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-        )
-        try:
-            for line in proc.stdout:  # the child prints "ready" once streaming
-                if line.strip() == "ready":
-                    break
-            else:
-                raise RuntimeError("The replay player process did not start.")
-            yield proc
-        finally:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-
-
-def _player_main(argv) -> None:  # pragma: no cover - runs in the child process
-    """``python -m skeegvid.online.playback FILE NAME CHUNK [annotations]``: play FILE once."""
-    warnings.filterwarnings("ignore", message=".*End of file", category=RuntimeWarning)
-    import mne
-    from mne_lsl.player import PlayerLSL
-
-    mne.set_log_level("WARNING")
-    fname, name, chunk = argv[0], argv[1], int(argv[2])
-    player = PlayerLSL(
-        fname, chunk_size=chunk, n_repeat=1, name=name, annotations="annotations" in argv[3:]
-    ).start()
-    print("ready", flush=True)
-    while player.running:
-        time.sleep(0.05)
 
 
 def _result(decoder, duration: float, wall: float, stop_reason) -> ReplayResult:
@@ -379,9 +329,3 @@ def offline_reference(decoder, windows, data: np.ndarray | None = None) -> np.nd
     proba = softmax(logits, axis=1)
     pos = {index: i for i, index in enumerate(order)}
     return proba[[pos[d.index] for d in windows]]
-
-
-if __name__ == "__main__":  # pragma: no cover
-    import sys
-
-    _player_main(sys.argv[1:])

@@ -7,23 +7,19 @@ loop pulls the inlet itself, so a decision is never waiting on another
 thread. A :class:`~mne_lsl.stream.StreamLSL` you connected yourself (with or
 without its acquisition thread) is read as it is and left open.
 
-New samples are found by their timestamps (the newest one already consumed
-is looked up in the stream's buffer), so a sample is neither read twice nor
-missed when the acquisition thread adds samples between two reads; when the
-decoder fell so far behind that the buffer overflowed, the missing samples
-show up as a gap in the timestamps and are reported as dropped.
+New samples are counted (the stream's ``n_new_samples``), not found by their
+timestamps, which a device may repeat or round; a stream with its own
+acquisition thread is read under its lock, so a sample is neither read twice
+nor missed. When the decoder fell so far behind that the buffer overflowed,
+the loss is reported: counted as dropped on the first read, and afterwards
+seen as a gap in the timestamps. The loop over a source is in :mod:`.loop`.
 """
 
 from __future__ import annotations
 
-import time
-import warnings
-
 import numpy as np
 
-from .results import OnlineWarning
-
-__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "poll_stream"]
+__all__ = ["ChannelMismatchError", "LSLSource", "import_mne_lsl", "quiet_liblsl"]
 
 #: Processing flags of the inlets skeegvid opens: clock synchronisation only.
 PROCESSING_FLAGS = ("clocksync",)
@@ -43,6 +39,39 @@ def import_mne_lsl():
             "mne-lsl)."
         ) from err
     return mne_lsl
+
+
+#: liblsl's configuration for skeegvid's own processes: warnings and errors only
+#: (its default prints INFO lines on every start).
+_LIBLSL_CONFIG = "[log]\nlevel = -1\n"
+
+
+def quiet_liblsl() -> bool:
+    """Keep liblsl to warnings and errors, unless the user configured it.
+
+    Only for skeegvid's own processes (the command line, the replay player):
+    it must run before liblsl's first use, and is skipped when an
+    ``LSLAPICFG`` variable or an ``lsl_api.cfg`` file holds the user's settings.
+
+    Returns
+    -------
+    bool
+        Whether the level was set.
+    """
+    import os
+    from pathlib import Path
+
+    places = [Path("lsl_api.cfg"), Path.home() / "lsl_api" / "lsl_api.cfg"]
+    places.append(Path("/etc/lsl_api/lsl_api.cfg"))
+    if os.environ.get("LSLAPICFG") or any(p.is_file() for p in places):
+        return False
+    try:
+        from mne_lsl.lsl import set_config_content
+
+        set_config_content(_LIBLSL_CONFIG)
+    except Exception:  # mne-lsl missing, or a liblsl older than 1.17.7
+        return False
+    return True
 
 
 def _connect(stream, bufsize: float, timeout: float, what: str):
@@ -73,31 +102,47 @@ def _connect(stream, bufsize: float, timeout: float, what: str):
 
 
 class _Reader:
-    """Reads the samples a StreamLSL received since the last read."""
+    """Reads the samples a StreamLSL received since the last read, by count.
+
+    New samples are the last ``n_new_samples`` of the stream's buffer: position
+    is tracked by sample count, never by matching the last timestamp (constant
+    or rounded timestamps repeat). ``n_lost`` says how many new samples the
+    buffer could not hold (the decoder fell behind; 0 when none).
+    """
 
     def __init__(self, stream, picks=None):
         self.stream = stream
         self.manual = getattr(stream, "_acquisition_delay", 0) is None
         self.picks = None if picks is None else list(int(p) for p in picks)
-        self.last_ts = None
+        self.n_lost = 0
+
+    def _take(self) -> tuple[int, np.ndarray, np.ndarray]:
+        stream = self.stream
+        lock = getattr(stream, "_lock", None)
+        if not self.manual and lock is not None and hasattr(stream, "_n_new_samples"):
+            # The acquisition thread adds samples at any time: read the count and
+            # the buffer under its lock, or samples arriving between the two are lost.
+            with lock:
+                n_new, stream._n_new_samples = stream._n_new_samples, 0
+                buf, ts = stream._buffer, stream._timestamps
+            data = buf.T if self.picks is None else buf[:, self.picks].T
+            return n_new, data, ts
+        if self.manual:
+            stream.acquire()
+        n_new = stream.n_new_samples
+        if not n_new:
+            return 0, None, None
+        data, ts = stream.get_data(picks=self.picks, exclude=())
+        return n_new, data, ts
 
     def read(self) -> tuple[np.ndarray, np.ndarray] | None:
-        if self.manual:
-            self.stream.acquire()
-        n_new = self.stream.n_new_samples
+        n_new, data, ts = self._take()
+        self.n_lost = 0
         if not n_new:
             return None
-        data, ts = self.stream.get_data(picks=self.picks, exclude=())
-        if self.last_ts is None:
-            first = max(0, ts.size - n_new)
-        else:
-            hit = np.flatnonzero(ts == self.last_ts)
-            first = int(hit[-1]) + 1 if hit.size else max(0, ts.size - n_new)
-        if first >= ts.size:
-            return None
-        data, ts = np.array(data[:, first:]), np.array(ts[first:])
-        self.last_ts = float(ts[-1])
-        return data, ts
+        self.n_lost = max(0, n_new - ts.size)
+        first = ts.size - min(n_new, ts.size)
+        return np.array(data[:, first:]), np.array(ts[first:])
 
 
 class LSLSource:
@@ -137,6 +182,8 @@ class LSLSource:
         timeout: float = 5.0,
     ):
         self.stream, self._owned = _connect(stream, bufsize, timeout, "EEG")
+        self._bufsize, self._timeout = bufsize, timeout
+        self._uid = _uid(self.stream)
         self.markers = None
         self._owned_markers = False
         try:
@@ -185,6 +232,57 @@ class LSLSource:
             self.markers, self._owned_markers = _connect(marker_stream, 1000, timeout, "marker")
         self._marker_reader = _Reader(self.markers)
 
+    def restarted(self) -> bool:
+        """Whether the outlet was restarted: its name and source id now have another uid.
+
+        liblsl's own recovery of a restarted outlet sometimes never comes (seen
+        on a loaded machine); for a stream this source opened, the decoder's
+        loop then reconnects (:meth:`reconnect`).
+        """
+        if not self._owned or self._uid is None:
+            return False
+        from mne_lsl.lsl import resolve_streams
+
+        try:
+            found = resolve_streams(
+                timeout=0.3, name=self.stream.name, source_id=self.stream.source_id
+            )
+        except Exception:  # a half-torn-down stream: nothing to say
+            return False
+        new = [info.uid for info in found if info.uid != self._uid]
+        if new and self.reader.manual:
+            self.stream.acquire()  # liblsl recovered after all? then keep its inlet
+            if self.stream.n_new_samples:
+                self._uid = new[0]
+                return False
+        return bool(new)
+
+    def reconnect(self) -> None:
+        """Open a new inlet on the (restarted) stream of the same name and source id.
+
+        Raises
+        ------
+        ChannelMismatchError
+            If the restarted stream has other channels.
+        """
+        from mne_lsl.stream import StreamLSL
+
+        name, source_id, names = self.stream.name, self.stream.source_id, self.stream.ch_names
+        try:
+            self.stream.disconnect()
+        except Exception:  # already gone
+            pass
+        obj = StreamLSL(self._bufsize, name=name, source_id=source_id)
+        obj.connect(
+            acquisition_delay=None, processing_flags=list(PROCESSING_FLAGS), timeout=self._timeout
+        )
+        self.stream, self._uid = obj, _uid(obj)
+        if list(obj.ch_names) != list(names):
+            raise ChannelMismatchError(
+                f"Stream {name!r} restarted with channels {obj.ch_names}, not {names}."
+            )
+        self.reader = _Reader(obj, self.picks)
+
     @property
     def connected(self) -> bool:
         """Whether the EEG stream is still connected."""
@@ -212,11 +310,38 @@ class LSLSource:
             (self.markers, getattr(self, "_owned_markers", False)),
         ):
             if stream is not None and owned:
+                _destroy_inlet(stream)
                 try:
                     stream.disconnect()
                 except Exception:  # already gone
                     pass
         self._owned = self._owned_markers = False
+
+
+def _destroy_inlet(stream) -> None:
+    """Destroy a StreamLSL's inlet without ``close_stream`` first.
+
+    mne-lsl closes the stream, then destroys the inlet: liblsl's receiver
+    thread can see the closed socket first and log "ERR| Stream transmission
+    broke off ... re-connecting" at a normal end. Destroyed directly, the
+    inlet shuts its receiver down first (the later ``disconnect`` skips it).
+    """
+    try:
+        from mne_lsl.lsl.load_liblsl import lib
+
+        inlet = stream._inlet
+        with inlet._lock:
+            obj, inlet._obj = inlet._obj, None
+        lib.lsl_destroy_inlet(obj)
+    except Exception:  # another mne-lsl layout: its own disconnect does it
+        pass
+
+
+def _uid(stream) -> str | None:
+    try:
+        return stream.sinfo.uid
+    except Exception:  # no stream info (a stream object of another kind)
+        return None
 
 
 def _match_channels(stream_names, n_chans: int, ch_names, picks, name) -> list[int]:
@@ -243,64 +368,3 @@ def _match_channels(stream_names, n_chans: int, ch_names, picks, name) -> list[i
         f"fitted on {n_chans}{known}. Pass picks=[...] (CLI: --picks) with the stream's "
         "channels in the model's order."
     )
-
-
-def poll_stream(decoder, *, duration=None, max_samples=None, poll_interval: float = 0.001):
-    """The decoder's loop over its LSL source (see :meth:`OnlineDecoder.decisions`)."""
-    source = decoder.source
-    began = last_data = time.monotonic()
-    stalled = False
-    n_received = 0
-    while True:
-        now = time.monotonic()
-        if duration is not None and now - began >= duration:
-            decoder.stop_reason = f"duration of {duration:g} s reached"
-            break
-        if max_samples is not None and n_received >= max_samples:
-            decoder.stop_reason = f"all {max_samples} samples received"
-            break
-        if not source.connected:
-            decoder.stop_reason = "the stream was disconnected"
-            warnings.warn(
-                f"Stream {source.stream!r}: disconnected; decoding stops.",
-                OnlineWarning,
-                stacklevel=3,
-            )
-            break
-        chunk, markers = source.pull()
-        for description, ts in markers:
-            decoder.add_marker(description, ts)
-        if chunk is None:
-            idle = now - last_data
-            if idle >= decoder.timeout:
-                decoder.stop_reason = f"no samples for {decoder.timeout:g} s: the stream stopped"
-                warnings.warn(
-                    f"Stream {source.stream.name!r} sent no samples for "
-                    f"{decoder.timeout:g} s; decoding stops after {n_received} samples.",
-                    OnlineWarning,
-                    stacklevel=3,
-                )
-                break
-            if idle >= decoder.stall_warning and not stalled:
-                stalled = True
-                warnings.warn(
-                    f"Stream {source.stream.name!r} sent no samples for {idle:.1f} s "
-                    f"(delayed?); waiting up to timeout={decoder.timeout:g} s.",
-                    OnlineWarning,
-                    stacklevel=3,
-                )
-            time.sleep(poll_interval)
-            continue
-        if stalled:
-            warnings.warn(
-                f"Stream {source.stream.name!r} resumed after {now - last_data:.1f} s; "
-                "the late windows are decided now (see their lag).",
-                OnlineWarning,
-                stacklevel=3,
-            )
-            stalled = False
-        last_data = now
-        data, ts = chunk
-        n_received += data.shape[1]
-        yield from decoder.push(data, ts)
-    yield from decoder.flush()
