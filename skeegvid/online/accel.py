@@ -37,7 +37,7 @@ class AccelerationWarning(UserWarning):
     """An accelerated network could not be used; the eager one runs instead."""
 
 
-def inference_copy(module: nn.Module, *, rewrite: bool = True) -> nn.Module:
+def inference_copy(module: nn.Module, *, rewrite: bool = True, fuse: bool = True) -> nn.Module:
     """A deep copy in eval mode, without gradients, with the exact rewrites applied.
 
     Parameters
@@ -45,6 +45,9 @@ def inference_copy(module: nn.Module, *, rewrite: bool = True) -> nn.Module:
     module : nn.Module
     rewrite : bool, default=True
         Undilate dilated ``Conv1d`` and fold ``Conv1d`` + ``BatchNorm1d``.
+    fuse : bool, default=True
+        With ``rewrite``, also the EEG-VID rewrites of :mod:`.fused` (one
+        temporal convolution, precomputed rotary tables and attention mask).
 
     Returns
     -------
@@ -52,6 +55,10 @@ def inference_copy(module: nn.Module, *, rewrite: bool = True) -> nn.Module:
     """
     out = copy.deepcopy(module).eval().requires_grad_(False)
     if rewrite:
+        if fuse:
+            from .fused import fuse_eegvid
+
+            fuse_eegvid(out)
         _rewrite(out)
     return out
 
