@@ -111,58 +111,71 @@ def _push_all(decoder, x: np.ndarray, cpu: list) -> None:
             cpu.append(time.thread_time() - t0)
 
 
-def _cpu_loop(fn, n: int) -> float:
-    for _ in range(10):
-        fn()
-    ts = []
+def _cpu_loops(fns: dict, n: int) -> dict:
+    """Median CPU ms of each function, run round-robin (they share the machine's state)."""
+    for fn in fns.values():
+        for _ in range(10):
+            fn()
+    ts = {name: [] for name in fns}
     for _ in range(n):
-        t0 = time.thread_time()
-        fn()
-        ts.append(time.thread_time() - t0)
-    return float(np.median(ts) * 1e3)
+        for name, fn in fns.items():
+            t0 = time.thread_time()
+            fn()
+            ts[name].append(time.thread_time() - t0)
+    return {name: float(np.median(v) * 1e3) for name, v in ts.items()}
+
+
+def _variants(module) -> dict:
+    """Eager inference copies of the EEG-VID step: the old one, and the fused one if present."""
+    from skeegvid.online.accel import inference_copy
+    from skeegvid.online.model import _TLPStep
+
+    try:
+        import skeegvid.online.fused  # noqa: F401
+    except ImportError:  # the code before this work
+        return {"before": _TLPStep(inference_copy(module))}
+    return {
+        "before": _TLPStep(inference_copy(module, fuse=False)),
+        "after": _TLPStep(inference_copy(module)),
+    }
 
 
 def _profile(decoder, n: int) -> dict:
-    """CPU ms of each part of one EEG-VID decision (tight loops, traced parts)."""
+    """CPU ms of each part of one EEG-VID decision (traced, tight round-robin loops)."""
     import torch
 
     from skeegvid.online.accel import trace_step
 
     model = decoder.model
-    net = model._step
     window = _stream(1.0, seed=3)[:, : model.window_size]
     x = torch.from_numpy(model.prepare(window))
     prev, first = model.cache.previous(model.latent_dim)
-    from skeegvid.online.model import _build_step
-
-    eager = _build_step(model.decoder.module_, "tlp", True)
-    hist = torch.cat([prev, eager.encoder(x)[:, None]], dim=1)
-    c, _ = eager.intent(hist)
-    parts = {
-        "encoder": (eager.encoder, (x,)),
-        "intent": (eager.intent, (hist,)),
-        "predictor": (eager.predictor, (hist, c)),
-    }
     chunk = _stream(1.0, seed=4)[:, :CHUNK]
     pre = decoder.preprocessor
-    out = {"causal preprocessing of one 10-sample chunk": _cpu_loop(lambda: pre.process(chunk), n)}
+    fns = {"causal preprocessing of one 10-sample chunk": lambda: pre.process(chunk)}
     with torch.inference_mode():
-        for name, (mod, args) in parts.items():
-            traced = trace_step(mod, args)
-            out[f"{name} (traced)"] = _cpu_loop(lambda m=traced, a=args: m(*a), n)
-        out["whole network step (traced)"] = _cpu_loop(lambda: net(x, prev, first), n)
-    out["IncrementalModel.step (network + input scaling + cache)"] = _cpu_loop(
-        lambda: model.step(window), n
-    )
-    return out
+        for which, step in _variants(model.decoder.module_).items():
+            hist = torch.cat([prev, step.encoder(x)[:, None]], dim=1)
+            c, _ = step.intent(hist)
+            for name, mod, args in (
+                ("encoder", step.encoder, (x,)),
+                ("intent", step.intent, (hist,)),
+                ("predictor", step.predictor, (hist, c)),
+                ("classifier", step.classifier, (torch.cat([hist[:, -1], c, c], 1),)),
+                ("whole network step", step, (x, prev, first)),
+            ):
+                traced = trace_step(mod, args)
+                fns[f"{name} [{which}]"] = lambda m=traced, a=args: m(*a)
+        return _cpu_loops(fns, n)
 
 
 def worker(models: Path, seconds: float, block: float, profile_n: int) -> dict:
     import torch
 
     import skeegvid
-    from skeegvid.persistence import load
     from skeegvid.online import OnlineDecoder, offline_reference
+    from skeegvid.online.accel import trace_step
+    from skeegvid.persistence import load
 
     torch.set_num_threads(1)
     pipes = {name: load(models / f"{name}.skeegvid") for name in ("EEG-VID", "EEGNet")}
@@ -176,6 +189,17 @@ def worker(models: Path, seconds: float, block: float, profile_n: int) -> dict:
         name: OnlineDecoder(pipe, sfreq=SFREQ, record=True, **kw)
         for name, (pipe, kw) in paths.items()
     }
+    variants = _variants(decoders["EEG-VID"].model.decoder.module_)
+    if "after" in variants:  # the old network step, in this process, on the same load
+        old = OnlineDecoder(pipes["EEG-VID"], sfreq=SFREQ, record=True)
+        m = old.model
+        example = (
+            torch.randn(1, m.n_chans, m.window_size),
+            torch.zeros(1, m.n_history - 1, m.latent_dim),
+            torch.zeros(1, 1, 1),
+        )
+        m._step = trace_step(variants["before"], example)
+        decoders = {"EEG-VID, before-path network": old} | decoders
     x = _stream(seconds)
     cpu = {name: [] for name in decoders}
     n_block = int(block * SFREQ)
@@ -240,61 +264,67 @@ def run(args) -> dict:
     return {"before_commit": before, "fit_s": fit_s, "reps": reps}
 
 
-def summarize(res: dict) -> dict:
-    rows = []
-    for i, rep in enumerate(res["reps"]):
-        for which in ("before", "after"):
-            for path, r in rep[which]["paths"].items():
-                rows.append(
-                    {"rep": i, "code": which, "path": path}
-                    | {k: r[k] for k in ("n", "median_ms", "p95_ms", "cpu_median_ms", "cpu_p95_ms")}
-                )
+def _ratios(after: dict, before: dict) -> dict:
+    return {m: after[m] / before[m] for m in ("median_ms", "p95_ms", "cpu_median_ms")}
+
+
+def summarize(res: dict) -> None:
+    """Add, to each repetition, the after/before ratios and the probability differences."""
+    for rep in res["reps"]:
         b, a = rep["before"]["paths"], rep["after"]["paths"]
         rep["ratio_after_before"] = {
-            path: {m: a[path][m] / b[path][m] for m in ("median_ms", "p95_ms", "cpu_median_ms")}
-            for path in ("EEG-VID", "EEGNet")
+            "EEG-VID, in one process (before-path network vs after)": _ratios(
+                a["EEG-VID"], a["EEG-VID, before-path network"]
+            ),
+            "EEG-VID, parent-commit process vs this tree's": _ratios(a["EEG-VID"], b["EEG-VID"]),
+            "EEGNet, parent-commit process vs this tree's": _ratios(a["EEGNet"], b["EEGNet"]),
         }
         p = a["EEG-VID"]["proba"]
         rep["max_abs_proba_diff"] = {
-            "after cached vs after uncached": _max_diff(p, a["EEG-VID uncached, eager"]["proba"]),
-            "after cached traced vs cached eager": _max_diff(
-                p, a["EEG-VID cached, eager"]["proba"]
+            "cached vs uncached (cache=False)": _max_diff(p, a["EEG-VID uncached, eager"]["proba"]),
+            "cached traced vs cached eager": _max_diff(p, a["EEG-VID cached, eager"]["proba"]),
+            "cached vs offline predict on the causal-filtered stream": _max_diff(
+                p, rep["after"]["offline_causal_proba"]
             ),
-            "after cached vs offline causal": _max_diff(p, rep["after"]["offline_causal_proba"]),
-            "after vs before (EEG-VID)": _max_diff(p, b["EEG-VID"]["proba"]),
+            "after vs before-path network": _max_diff(
+                p, a["EEG-VID, before-path network"]["proba"]
+            ),
+            "after vs the parent commit": _max_diff(p, b["EEG-VID"]["proba"]),
         }
-    return {"rows": rows}
 
 
 def _markdown(res: dict) -> str:
     lines = [
         "# Online per-window latency: before and after (issue 35)",
         "",
-        f"Command: `{res['command']}`; {res['machine']}. Models fitted in seconds on synthetic "
-        "trials (latency does not depend on accuracy) with the 2b geometry: 3 channels, 250 Hz, "
-        "1-s windows, K = 4; pushed in chunks of 10 samples, causal preprocessing included, 1 "
-        f"torch thread. before = commit `{res['before_commit']}`, after = this tree; both "
-        "decode the same saved models in the same repetition.",
+        f"Command: `{res['command']}` (under `nice -n 10`); {res['machine']}. Models fitted in "
+        "seconds on synthetic trials (latency does not depend on accuracy) with the 2b geometry: "
+        "3 channels, 250 Hz, 1-s windows, K = 4, behind `make_preprocessing`; a stream pushed in "
+        "chunks of 10 samples, windows back to back, causal preprocessing included, 1 torch "
+        f"thread. before = commit `{res['before_commit']}` (its own process), and its network "
+        "step (no fused rewrites) run beside the new one in this tree's process; both decode "
+        "the same saved models, round-robin in blocks of windows.",
         "",
-        "Wall = last sample received -> decision (includes waiting for the CPU on this shared "
-        "machine); CPU = `thread_time` of the push that made the decision.",
+        "Wall = last sample received -> decision (it includes waiting for a CPU on this shared "
+        "machine, heavily: compare the CPU column and the ratios); CPU = `thread_time` of the "
+        "push that made the decision.",
         "",
-        "| rep | load avg | code | path | n | wall median | wall p95 | CPU median | CPU p95 |",
+        "| rep | load avg | process | path | n | wall median | wall p95 | CPU median | CPU p95 |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for i, rep in enumerate(res["reps"]):
         load = f"{rep['load_average_start']:.1f}-{rep['load_average_end']:.1f}"
-        for which in ("before", "after"):
+        for which, label in (("before", "parent commit"), ("after", "this tree")):
             for path, r in rep[which]["paths"].items():
                 lines.append(
-                    f"| {i} | {load} | {which} | {path} | {r['n']} | {r['median_ms']:.2f} | "
+                    f"| {i} | {load} | {label} | {path} | {r['n']} | {r['median_ms']:.2f} | "
                     f"{r['p95_ms']:.2f} | {r['cpu_median_ms']:.2f} | {r['cpu_p95_ms']:.2f} |"
                 )
     lines += [
         "",
         "## after / before, same repetition",
         "",
-        "| rep | path | wall median | wall p95 | CPU median |",
+        "| rep | comparison | wall median | wall p95 | CPU median |",
         "|---|---|---|---|---|",
     ]
     for i, rep in enumerate(res["reps"]):
@@ -305,21 +335,28 @@ def _markdown(res: dict) -> str:
             )
     lines += [
         "",
-        "## Where an EEG-VID decision's time goes (CPU ms, tight loops, rep 0)",
+        "## Where an EEG-VID decision's time goes",
         "",
-        "| part | before | after |",
-        "|---|---|---|",
+        "CPU ms per call, traced parts in tight round-robin loops in this tree's process "
+        "(median of each repetition).",
+        "",
+        "| part | before | after | after / before |",
+        "|---|---|---|---|",
     ]
-    b, a = (res["reps"][0][w]["profile_cpu_ms"] for w in ("before", "after"))
-    for part in a:
-        lines.append(f"| {part} | {b.get(part, float('nan')):.3f} | {a[part]:.3f} |")
-    lines += [
-        "",
-        "## Same probabilities",
-        "",
-        "| comparison | max abs difference (each rep) |",
-        "|---|---|",
-    ]
+    profs = [rep["after"]["profile_cpu_ms"] for rep in res["reps"]]
+    parts = [k[: -len(" [after]")] for k in profs[0] if k.endswith(" [after]")]
+    pre = "causal preprocessing of one 10-sample chunk"
+    lines.append(f"| {pre} | " + ", ".join(f"{p[pre]:.3f}" for p in profs) + " | | |")
+    for part in parts:
+        before = [p[f"{part} [before]"] for p in profs]
+        after = [p[f"{part} [after]"] for p in profs]
+        lines.append(
+            f"| {part} | {', '.join(f'{v:.3f}' for v in before)} | "
+            f"{', '.join(f'{v:.3f}' for v in after)} | "
+            f"{', '.join(f'{x / y:.2f}' for x, y in zip(after, before))} |"
+        )
+    lines += ["", "## Same probabilities", "", "| comparison | max abs difference (each rep) |"]
+    lines.append("|---|---|")
     for key in res["reps"][0]["max_abs_proba_diff"]:
         vals = ", ".join(f"{rep['max_abs_proba_diff'][key]:.1e}" for rep in res["reps"])
         lines.append(f"| {key} | {vals} |")
