@@ -11,7 +11,8 @@ sums changes):
   largest, and the BatchNorm that follows their concatenation is folded
   into it (five operations -> one);
 - the rotary-position tables of the predictor's attention (``arange``,
-  ``pow``, ``cos``, ``sin`` on every call, twice per block) are computed once;
+  ``pow``, ``cos``, ``sin`` on every call, twice per block) are computed once,
+  and queries and keys are rotated together in fewer operations;
 - the intent branch's attention mask (built on every call) is computed once.
 
 Only modules of the exact expected types are rewritten; anything else is
@@ -90,30 +91,36 @@ def _fuse_temporal_convs(enc: nn.Module) -> None:
 
 
 class _TabledRoPEAttention(_RoPEAttention):
-    """``_RoPEAttention`` with the rotary cos/sin tables computed once per length."""
+    """``_RoPEAttention`` with its rotary tables computed once, q and k rotated together.
+
+    ``apply_rope`` computes ``(e cos - o sin, e sin + o cos)`` for each feature pair
+    ``(e, o)``; here ``x * C + swap(x) * S`` with ``C = (cos, cos)``, ``S = (-sin, sin)``
+    and ``swap(e, o) = (o, e)`` gives the same products and sums (negation and the
+    order of two addends are exact), in a third of the operations.
+    """
 
     def _table(self, n_tok: int, dim: int, x: torch.Tensor):
         key = (n_tok, dim, x.dtype)
         if key not in self.tables:
             inv_freq = self.base ** (-torch.arange(0, dim, 2, dtype=torch.float32) / dim)
             angles = torch.arange(n_tok).to(torch.float32)[:, None] * inv_freq[None, :]
-            self.tables[key] = (angles.cos().to(x.dtype), angles.sin().to(x.dtype))
+            cos, sin = angles.cos().to(x.dtype), angles.sin().to(x.dtype)
+            c = torch.stack([cos, cos], dim=-1).flatten(-2)  # (T, D): pairs interleaved
+            s = torch.stack([-sin, sin], dim=-1).flatten(-2)
+            # broadcast over (B, T, 2 [q, k], H, D)
+            self.tables[key] = (c[None, :, None, None], s[None, :, None, None])
         return self.tables[key]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         batch, n_tok, dim = x.shape
         qkv = self.qkv(x).view(batch, n_tok, 3, self.n_heads, dim // self.n_heads)
-        q, k, v = qkv.permute(2, 0, 3, 1, 4)
-        cos, sin = self._table(int(n_tok), int(q.shape[-1]), q)
-        q, k = _rotate(q, cos, sin), _rotate(k, cos, sin)
+        qk = qkv[:, :, :2]
+        c, s = self._table(int(n_tok), int(qk.shape[-1]), qk)
+        swapped = qk.unflatten(-1, (-1, 2)).flip(-1).flatten(-2)
+        q, k = (qk * c + swapped * s).permute(2, 0, 3, 1, 4)  # each (B, H, T, D/H)
+        v = qkv[:, :, 2].transpose(1, 2)
         y = F.scaled_dot_product_attention(q, k, v, is_causal=True)
         return self.out(y.transpose(1, 2).reshape(batch, n_tok, dim))
-
-
-def _rotate(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
-    # the arithmetic of nn.predictors.apply_rope, on precomputed tables
-    x_even, x_odd = x[..., 0::2], x[..., 1::2]
-    return torch.stack([x_even * cos - x_odd * sin, x_even * sin + x_odd * cos], dim=-1).flatten(-2)
 
 
 class _MaskedIntent(IntentTransformer):
