@@ -1,7 +1,7 @@
 """A faster inference copy of a fitted network, for one window at a time.
 
 Batch-1 inference on a CPU is dominated by per-operation overhead, not by
-arithmetic. Three exact rewrites of a deep copy (the estimator's own network
+arithmetic. Exact rewrites of a deep copy (the estimator's own network
 is never touched) remove most of it:
 
 1. **Dilated 1-D convolutions** become undilated ones with zeros between the
@@ -10,7 +10,11 @@ is never touched) remove most of it:
    call); the zero-filled kernel gives the same sums.
 2. **Conv1d + BatchNorm1d** pairs inside ``nn.Sequential`` are folded into one
    convolution (eval-mode statistics).
-3. **TorchScript**: the per-window step is traced (:func:`torch.jit.trace`),
+3. **EEG-VID fusions** (:mod:`.fused`): its four parallel temporal
+   convolutions become one (with the BatchNorm after them folded in), and the
+   constants that its predictor and intent branch rebuilt on every call (the
+   rotary tables, the attention mask) are computed once.
+4. **TorchScript**: the per-window step is traced (:func:`torch.jit.trace`),
    frozen and optimised for inference, which removes the Python dispatch of
    every operation.
 

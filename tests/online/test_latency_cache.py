@@ -113,3 +113,16 @@ def test_short_histories_still_match_offline(eegvid, n_history):
     np.testing.assert_allclose(
         p, offline_reference(decoder, decoder.history), atol=TOLERANCE, rtol=0
     )
+
+
+def test_tabled_rotary_attention_is_bitwise_the_original(eegvid):
+    # Same products and sums as nn.predictors.apply_rope, in fewer operations.
+    module = split_estimator(eegvid[0])[1].module_
+    plain = inference_copy(module, fuse=False).tlp.predictor
+    fused = inference_copy(module).tlp.predictor
+    assert type(fused.blocks[0].attn).__name__ == "_TabledRoPEAttention"
+    gen = torch.Generator().manual_seed(2)
+    history, c = torch.randn(3, 4, 16, generator=gen), torch.randn(3, 16, generator=gen)
+    with torch.inference_mode():
+        for a, b in zip(plain(history, c), fused(history, c)):
+            assert torch.equal(a, b)
