@@ -346,7 +346,8 @@ def _markdown(res: dict) -> str:
     profs = [rep["after"]["profile_cpu_ms"] for rep in res["reps"]]
     parts = [k[: -len(" [after]")] for k in profs[0] if k.endswith(" [after]")]
     pre = "causal preprocessing of one 10-sample chunk"
-    lines.append(f"| {pre} | " + ", ".join(f"{p[pre]:.3f}" for p in profs) + " | | |")
+    same = ", ".join(f"{p[pre]:.3f}" for p in profs)
+    lines.append(f"| {pre} (unchanged) | {same} | {same} | |")
     for part in parts:
         before = [p[f"{part} [before]"] for p in profs]
         after = [p[f"{part} [after]"] for p in profs]
