@@ -48,6 +48,9 @@ _SKEEGVID = (
     "skeegvid.evaluation.baselines.WindowedClassifier",
     "skeegvid.callbacks.EMAUpdate",
     "skeegvid.callbacks.SelectionScore",
+    "skeegvid.callbacks.CriterionOptions",
+    "skeegvid.nn.augment.AugmentBatches",
+    "skeegvid.online.training.CausalBandPass",
     "skeegvid.progress.EpochProgress",
 )
 _SKLEARN = (

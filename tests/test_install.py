@@ -46,6 +46,7 @@ TESTS_OPTIONAL = {"segment_anything"}
 OPTIONAL = {
     "segment_anything": ("sam", "segment-anything"),
     "mne_lsl": ("online", "mne-lsl"),
+    "distributed": ("dist", "skeegvid[dist]"),  # skeegvid benchmark --scheduler
 }
 
 pytestmark = pytest.mark.skipif(

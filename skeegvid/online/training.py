@@ -80,6 +80,7 @@ class CausalBandPass(BandPassFilter):
         Parameters
         ----------
         X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Training trials (only their sampling frequency and channels are used).
         y : None
             Ignored.
 
@@ -117,6 +118,7 @@ class CausalBandPass(BandPassFilter):
         Parameters
         ----------
         X : ndarray of shape (n_trials, n_chans, n_times), list of 2-D arrays, or mne.Epochs
+            Trials at the fitted sampling frequency, with the fitted channels.
 
         Returns
         -------
