@@ -45,6 +45,7 @@ _SKEEGVID = (
     "skeegvid.preprocessing.filtering.BandPassFilter",
     "skeegvid.preprocessing.filtering.Smoother",
     "skeegvid.preprocessing.standardization.ChannelStandardizer",
+    "skeegvid.online.training.CausalBandPass",  # make_preprocessing(causal=True)
     "skeegvid.evaluation.baselines.WindowedClassifier",
     "skeegvid.callbacks.EMAUpdate",
     "skeegvid.callbacks.SelectionScore",

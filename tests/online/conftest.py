@@ -14,7 +14,7 @@ SFREQ = 64.0
 WINDOW = 64
 
 
-def _fit(module: str, pretrain: bool = False):
+def _fit(module: str, pretrain: bool = False, causal: bool = True):
     from skeegvid import EEGVIDClassifier, make_pipeline, make_preprocessing
 
     X, y = planted_trials(24, 3, 2, WINDOW, seed=1)
@@ -30,7 +30,8 @@ def _fit(module: str, pretrain: bool = False):
         latent_dim=16,
         **kwargs,
     )
-    pipe = make_pipeline(make_preprocessing(SFREQ, h_freq=25.0), clf)
+    # causal=True: trained as deployed, so OnlineDecoder gives no zero-phase warning
+    pipe = make_pipeline(make_preprocessing(SFREQ, h_freq=25.0, causal=causal), clf)
     # TorchThreads restores the count: a global change here made later tests
     # compare fits run at different thread counts.
     with warnings.catch_warnings(), TorchThreads(1):
@@ -41,14 +42,20 @@ def _fit(module: str, pretrain: bool = False):
 
 @pytest.fixture(scope="session")
 def eegvid():
-    """A fitted Pipeline (preprocessing + EEG-VID), its trials and labels."""
+    """A fitted Pipeline (causal preprocessing + EEG-VID), its trials and labels."""
     return _fit("eegvid")
 
 
 @pytest.fixture(scope="session")
 def eegnet():
-    """A fitted Pipeline (preprocessing + EEGNet under its own head)."""
+    """A fitted Pipeline (causal preprocessing + EEGNet under its own head)."""
     return _fit("EEGNetv4")
+
+
+@pytest.fixture(scope="session")
+def eegnet_zero_phase():
+    """EEGNet trained behind the zero-phase pipeline: for the tests about that case."""
+    return _fit("EEGNetv4", causal=False)
 
 
 def continuous(n_seconds: float, seed: int = 0, n_chans: int = 3) -> np.ndarray:

@@ -32,9 +32,10 @@ def test_chunking_does_not_change_a_single_bit(eegvid):
     assert pre.n_repaired_ == 3 and pre.n_clipped_ >= 1
 
 
-def test_parameters_come_from_the_fitted_pipeline(eegvid):
-    steps = eegvid[0][:-1]
-    pre = _chain(eegvid[0])
+def test_parameters_come_from_the_fitted_pipeline(eegnet_zero_phase):
+    # the zero-phase pipeline's steps, each read back as its causal counterpart
+    steps = eegnet_zero_phase[0][:-1]
+    pre = _chain(eegnet_zero_phase[0])
     pp = steps.steps[0][1]
     assert np.array_equal(pre.sos, pp.named_steps["bandpass"].sos_)
     assert np.array_equal(pre.mean, pp.named_steps["standardize"].mean_)

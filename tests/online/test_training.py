@@ -71,6 +71,9 @@ def test_the_causal_step_follows_scikit_learn_conventions(causal_model):
     assert out.shape == X.shape and np.isfinite(out).all()
 
 
-def test_a_zero_phase_model_gets_a_warning(eegnet):
+def test_a_zero_phase_model_gets_a_warning(eegnet_zero_phase, eegnet):
     with pytest.warns(OnlineWarning, match="zero-phase .* causal=True"):
+        OnlineDecoder(eegnet_zero_phase[0], sfreq=SFREQ)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", OnlineWarning)  # the shared fixtures: trained as deployed
         OnlineDecoder(eegnet[0], sfreq=SFREQ)
