@@ -9,6 +9,15 @@ and each new window encoded once. Here a recording stands in for the device:
 :func:`skeegvid.online.replay` plays it through the same
 :class:`~skeegvid.online.OnlineDecoder` a live stream would go through.
 
+The model is trained as it is deployed: ``make_preprocessing(sfreq,
+causal=True)`` runs, on each training trial, exactly the causal chain the
+decoder runs on the stream (hold-last repair, clipping on the previous block,
+a causal band-pass from a steady state at the first sample, a trailing
+boxcar), so the network sees online the kind of signal it was trained on. The
+default, zero-phase pipeline (``sosfiltfilt``) is for offline work only: its
+filters look at the future, which a stream does not have, and a model trained
+behind it loses accuracy online (``OnlineDecoder`` warns about it).
+
 The recording is made of simulated test trials laid end to end with
 :func:`skeegvid.online.trials_to_raw` (one annotation per trial: the markers).
 With ``realtime=False`` it is pushed in-process, 10 samples at a time, as fast
@@ -50,8 +59,9 @@ sim = simulate_vig48(
 )
 train, test = sim.day < 2, sim.day == 2
 X_train, y_train, X_test, y_test = sim.X[train], sim.y[train], sim.X[test], sim.y[test]
+# causal=True: train on the chain the decoder runs online (train as deployed)
 model = make_pipeline(
-    make_preprocessing(sim.sfreq),
+    make_preprocessing(sim.sfreq, causal=True),
     EEGVIDClassifier(
         "EEGNetv4",
         sfreq=sim.sfreq,
@@ -64,7 +74,8 @@ model = make_pipeline(
 )
 model.fit(X_train, y_train)
 print(
-    f"offline (zero-phase preprocessing): window accuracy {model.score_windows(X_test, y_test):.1%}"
+    "offline (the causal preprocessing on each test trial): window accuracy "
+    f"{model.score_windows(X_test, y_test):.1%}, trial accuracy {model.score(X_test, y_test):.1%}"
 )
 
 # %%
@@ -119,11 +130,13 @@ print(
 # %%
 # Online equals offline, with the same filter
 # -------------------------------------------
-# The online decisions differ from the zero-phase offline ones because the
-# filter is causal, not because of the streaming:
+# Online, the filters run over the whole recording, so a trial starts from
+# the state the previous trial and the silence left, where the offline score
+# above filtered each trial from a fresh state: that, not the streaming, is
+# the small difference between the two accuracies.
 # :func:`~skeegvid.online.offline_reference` decodes the same windows in one
-# batch with the same causal filter, and the probabilities agree to float32
-# rounding.
+# batch with the same causal filter over the same recording, and the
+# probabilities agree to float32 rounding.
 from skeegvid.online import offline_reference
 
 online = np.array([d.proba for d in result.windows])
