@@ -93,6 +93,10 @@ CASES = {
         "online (causal): window accuracy",
         "max |online - offline, same causal filter|",
     ],
+    "deployment/plot_muse_online.py": [
+        "No data folder found",
+        "The Muse recordings are not on this machine: nothing to run, stopping.",
+    ],
     "target_selection/plot_target_selection.py": [
         "scenes, J=4 (trial)          25.0%",
         "scenes, J=4 (1-s window)     25.0%",
@@ -150,6 +154,17 @@ def test_2b_example_on_the_real_data(tmp_path):
     proc = _run("pretraining/plot_tlp_vs_plain_2b.py", env, tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "TLP - plain, seed 0" in proc.stdout
+
+
+@pytest.mark.realdata
+def test_muse_example_on_the_real_data(tmp_path):
+    env = _env(tmp_path)
+    env["SKEEGVID_DATA"] = os.environ.get("SKEEGVID_DATA", "")  # empty: ../shared/data
+    proc = _run("deployment/plot_muse_online.py", env, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for line in ("decisions read back from the outlet", "online: window accuracy"):
+        assert line in proc.stdout, proc.stdout
+    assert not list(tmp_path.glob("skeegvid-*")), "an example left files behind"
 
 
 def test_examples_are_covered():

@@ -133,7 +133,8 @@ print(
 # Online, the filters run over the whole recording, so a trial starts from
 # the state the previous trial and the silence left, where the offline score
 # above filtered each trial from a fresh state: that, not the streaming, is
-# the small difference between the two accuracies.
+# the difference between the two accuracies (at the default size, 93.2 %
+# offline and 88.0 % online per window, 93.8 % both per trial).
 # :func:`~skeegvid.online.offline_reference` decodes the same windows in one
 # batch with the same causal filter over the same recording, and the
 # probabilities agree to float32 rounding.
