@@ -5,16 +5,21 @@ that completes a window (its last sample) to the decision, causal
 preprocessing included, at 1 torch thread, for EEG-VID and EEGNet, beside
 braindecode's ``EEGClassifier(EEGNet)`` deciding the same preprocessed windows
 (its ``predict_proba`` on one window, no preprocessing: its own best case) and
-skeegvid's offline ``predict_proba`` on one 1-s window (zero-phase
-preprocessing included), all in the same run.
+skeegvid's offline ``predict_proba`` on one 1-s window (causal preprocessing
+included), all in the same run.
 
-Accuracy: models trained on BCI IV-2b sessions 01T-03T of one subject
-(offline, zero-phase preprocessing), then session 04E replayed:
+Accuracy: both models trained as deployed, behind
+``make_preprocessing(sfreq, causal=True)`` (the chain the decoder runs), with
+the same budget (``--budget``, default ``cpu``: up to 150 epochs, early stopping
+with patience 10 on a validation split, lr 1e-3), on BCI IV-2b sessions 01T-03T
+of one subject, then session 04E replayed:
 
-- offline: ``score_windows`` / ``score`` on the 04E epochs (zero phase);
+- offline: ``score_windows`` / ``score`` on the 04E epochs, through the same
+  causal pipeline (each epoch filtered from a fresh state);
 - online: 04E laid end to end (1 s of zeros between trials) and pushed through
-  :class:`skeegvid.online.OnlineDecoder` chunk by chunk (causal preprocessing,
-  windows from each trial's marker), as fast as it goes: the real-time factor;
+  :class:`skeegvid.online.OnlineDecoder` chunk by chunk (the same causal chain,
+  run over the whole replay; windows from each trial's marker), as fast as it
+  goes: the real-time factor;
 - live: the first trials played through ``mne_lsl.player.PlayerLSL`` on
   localhost (player in a child process) and decoded from the LSL stream.
 
@@ -22,7 +27,7 @@ Without the 2b data the same runs on simulated trials. Writes
 ``online_latency.json`` and ``online_latency.md``::
 
     python benchmarks/online_latency.py                 # 2b subject 1 if present
-    python benchmarks/online_latency.py --smoke         # seconds, simulated
+    python benchmarks/online_latency.py --smoke         # seconds, simulated, 2 epochs
 """
 
 from __future__ import annotations
@@ -61,21 +66,32 @@ def _data(smoke: bool, subject: int):
     return "simulated planted trials", 250.0, X, y, train, ~train
 
 
-def _fit(name: str, sfreq: float, X, y, epochs: int):
+def _budget(args) -> dict:
+    """One training budget for both models: the named one, its epoch cap overridable."""
+    from skeegvid.evaluation.grid import BUDGETS
+
+    b = BUDGETS[args.budget]
+    max_epochs = 2 if args.smoke else (args.max_epochs or b["max_epochs"])
+    patience = min(b["patience"], max_epochs)
+    return {"name": args.budget, "max_epochs": max_epochs, "patience": patience, "lr": b["lr"][1]}
+
+
+def _fit(name: str, sfreq: float, X, y, budget: dict):
     from skeegvid import EEGVIDClassifier, make_pipeline, make_preprocessing
 
     module = "eegvid" if name == "EEG-VID" else "EEGNetv4"
     clf = EEGVIDClassifier(
         module,
         sfreq=sfreq,
-        max_epochs=epochs,
-        patience=10,
-        lr=1e-3,
+        max_epochs=budget["max_epochs"],
+        patience=budget["patience"],
+        lr=budget["lr"],
         pretrain=False,
         verbose=0,
         random_state=0,
     )
-    pipe = make_pipeline(make_preprocessing(sfreq), clf)
+    # trained as deployed: the causal chain OnlineDecoder runs, not the zero-phase default
+    pipe = make_pipeline(make_preprocessing(sfreq, causal=True), clf)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         t0 = time.perf_counter()
@@ -125,19 +141,23 @@ def run(args) -> dict:
     torch.set_num_threads(1)
     what, sfreq, X, y, train, test = _data(args.smoke, args.subject)
     L = int(sfreq)
-    epochs = 2 if args.smoke else args.epochs
+    budget = _budget(args)
     raw = trials_to_raw(X[test], y[test], sfreq, ch_names=["C3", "Cz", "C4"], gap=1.0)
     out = {"data": what, "n_train": int(train.sum()), "n_test": int(test.sum()), "models": {}}
+    out["budget"] = budget
     pipes = {}
     for name in ("EEG-VID", "EEGNet"):
-        pipe, fit_s = _fit(name, sfreq, X[train], y[train], epochs)
+        pipe, fit_s = _fit(name, sfreq, X[train], y[train], budget)
         pipes[name] = pipe
+        clf = pipe[-1]
         res = replay(pipe, raw, realtime=False, align="markers", trial_windows=4, chunk_size=10)
         ref = offline_reference(res.decoder, res.windows)
         online = np.array([d.proba for d in res.windows])
         trial = X[test][:1, :, :L]
         out["models"][name] = {
             "fit_s": fit_s,
+            "n_epochs": int(clf.n_epochs_),
+            "selected_epoch": int(clf.selected_epoch_),
             "online_latency": res.latency,
             "offline_predict_proba_1s_window_with_preprocessing": _timeit(
                 lambda p=pipe, t=trial: p.predict_proba(t), 30 if args.smoke else 100
@@ -155,12 +175,13 @@ def run(args) -> dict:
             "accelerated": bool(res.decoder.model.accelerated),
         }
         print(name, json.dumps(out["models"][name], default=float), flush=True)
-    # braindecode's EEGClassifier on the same (zero-phase preprocessed) windows
+    # braindecode's EEGClassifier on the same (causally preprocessed) windows; for its
+    # latency only (its accuracy is not reported), so a few epochs are enough
     pp = pipes["EEGNet"][:-1]
     Xw = pp.transform(X[train])
     n_win = Xw.shape[2] // L
     Xw = Xw[:, :, : n_win * L].reshape(len(Xw), 3, n_win, L).transpose(0, 2, 1, 3).reshape(-1, 3, L)
-    bd = _braindecode(Xw, np.repeat(y[train], n_win), sfreq, epochs)
+    bd = _braindecode(Xw, np.repeat(y[train], n_win), sfreq, min(budget["max_epochs"], 8))
     windows = pp.transform(X[test][:20])[:, :, :L].astype(np.float32)
     it = iter(range(10**9))
     out["braindecode_EEGClassifier_EEGNet_predict_proba_1_window"] = _timeit(
@@ -191,17 +212,27 @@ def run(args) -> dict:
 
 
 def _markdown(res: dict) -> str:
-    m = res["models"]
+    m, b = res["models"], res["budget"]
     lines = [
         "# Online decoding: latency and online vs offline accuracy",
         "",
         f"Data: {res['data']} ({res['n_train']} training trials, {res['n_test']} replayed).",
         f"Command: `{res['command']}`; {res['machine']}.",
         "",
+        f"Both models trained as deployed (`make_preprocessing(sfreq, causal=True)`), with the "
+        f"same budget `{b['name']}`: up to {b['max_epochs']} epochs, early stopping with "
+        f"patience {b['patience']} on a validation split, lr {b['lr']:g}, no Stage 1. "
+        + "; ".join(
+            f"{name}: {r['n_epochs']} epochs run (weights of epoch {r['selected_epoch']}), "
+            f"{r['fit_s']:.0f} s"
+            for name, r in m.items()
+        )
+        + ".",
+        "",
         "## Per-window latency, 1 torch thread (ms; last sample received -> decision)",
         "",
         "| model | online median | online p95 | offline predict_proba on one 1-s window "
-        "(zero-phase preprocessing) median |",
+        "(causal preprocessing) median |",
         "|---|---|---|---|",
     ]
     for name, r in m.items():
@@ -232,10 +263,12 @@ def _markdown(res: dict) -> str:
     live = res["live_EEG-VID"]
     lines += [
         "",
-        "Offline = the zero-phase pipeline on the epochs; online = causal preprocessing on the "
-        "continuous replay (the model was trained on zero-phase data: the gap is the price of "
-        "causality). The online decisions equal an offline run with the same causal filter "
-        "to the printed difference (float32 rounding).",
+        "Offline = the model's own causal pipeline on each 04E epoch, filtered from a fresh "
+        "state; online = the same chain run over the continuous replay (trials end to end, "
+        "1 s of zeros between them), so a trial starts from the state the previous one left: "
+        "that is the only difference between the two. The online decisions equal an offline "
+        "run of the chain over the same replay to the printed difference (float32 rounding). "
+        "Chance: 50 %.",
         "",
         "## Live replay through PlayerLSL on localhost (EEG-VID, player in a child process)",
         "",
@@ -256,7 +289,13 @@ def _markdown(res: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--subject", type=int, default=1)
-    p.add_argument("--epochs", type=int, default=8, help="training epochs of each model")
+    p.add_argument(
+        "--budget",
+        default="cpu",
+        choices=("quick", "cpu", "paper"),
+        help="training budget of both models (skeegvid.evaluation.grid.BUDGETS)",
+    )
+    p.add_argument("--max-epochs", type=int, help="override the budget's epoch cap (both models)")
     p.add_argument("--live-trials", type=int, default=12, help="trials replayed through LSL")
     p.add_argument("--smoke", action="store_true")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
