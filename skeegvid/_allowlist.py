@@ -51,7 +51,6 @@ _SKEEGVID = (
     "skeegvid.callbacks.SelectionScore",
     "skeegvid.callbacks.CriterionOptions",
     "skeegvid.nn.augment.AugmentBatches",
-    "skeegvid.online.training.CausalBandPass",
     "skeegvid.progress.EpochProgress",
 )
 _SKLEARN = (
