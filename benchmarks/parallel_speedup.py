@@ -6,7 +6,7 @@ each fit on 1 torch thread. The two runs write to fresh folders; their rows
 are compared (they must be equal but for the fit times). Writes
 ``benchmarks/results/parallel_speedup.{json,md}``.
 
-    nice -n 10 python benchmarks/parallel_speedup.py
+    python benchmarks/parallel_speedup.py   # on otherwise idle cores
 """
 
 from __future__ import annotations
@@ -30,7 +30,9 @@ from skeegvid.evaluation.results import KEY  # noqa: E402
 from skeegvid.evaluation.runner import run_benchmark  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "parallel_speedup"
-GRID = dict(models="eegnet", pretrain="both", seeds="0-3", max_epochs=12, patience=12, threads=1)
+# Fits long enough (about 15 s each) that the fixed cost of handing a fit to a worker
+# does not decide the ratio (at 12 epochs a fit took 3 s, and the ratio measured that cost).
+GRID = dict(models="eegnet", pretrain="both", seeds="0-3", max_epochs=60, patience=60, threads=1)
 SAME = ["window_accuracy", "trial_accuracy", "stage1_epochs", "stage2_epochs"]
 
 
@@ -63,7 +65,11 @@ def _import_torch(_):
     import torch
 
     import skeegvid.evaluation.execution  # noqa: F401
+    from skeegvid.nn.registry import resolve_backbone_class
 
+    resolve_backbone_class(
+        "EEGNet"
+    )  # imports braindecode (about 4 s), as a worker's first fit would
     return torch.get_num_threads()
 
 
@@ -121,9 +127,10 @@ def main() -> None:
         "# `--n-jobs 2` against serial, one grid, one run\n\n"
         f"Grid: {n_fits} fits (EEGNet x plain/Stage 1 x seeds 0-3, pooled, synthetic 2-subject "
         f"data, 96 trials per session, max_epochs {GRID['max_epochs']}, 1 torch thread per "
-        "fit), written by `nice -n 10 python benchmarks/parallel_speedup.py`. Each is run "
+        f"fit), written by `python benchmarks/parallel_speedup.py` (at nice {os.nice(0)}). "
+        "Each is run "
         "twice, alternating (serial, `--n-jobs 2`, serial, `--n-jobs 2`), after the worker "
-        "pool has started; the times are the sums of both.\n\n"
+        "pool has started and imported braindecode; the times are the sums of both.\n\n"
         "| run | wall time (s) | fits' own time / wall time |\n|---|---|---|\n"
         f"| serial | {serial_s:.1f} | {overlap[1]:.2f} |\n"
         f"| `--n-jobs 2` | {parallel_s:.1f} | {overlap[2]:.2f} |\n\n"
@@ -133,8 +140,8 @@ def main() -> None:
         f"{', '.join(f'{v:.1f}' for v in load)}): their load changed during the runs, so the "
         "ratio is noisy. The fits' own time over the wall time shows how far the fits "
         "overlapped (1 serially, up to 2 with two workers), whatever CPU share they got; "
-        "under `nice -n 10` they get only the cycles the other sessions leave, so on cores "
-        "those keep busy two workers cannot run faster than one.\n"
+        "niced, they get only the cycles other processes leave, so on cores those keep busy "
+        "two workers cannot run faster than one.\n"
     )
     print(json.dumps({k: result[k] for k in ("serial_s", "n_jobs_2_s", "ratio", "same_rows")}))
     print(json.dumps(result["fit_time_over_wall"]))

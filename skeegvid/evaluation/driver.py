@@ -242,6 +242,10 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
     frame = read_results(grid.csv)
     done = _done_keys(frame)
     todo = [run for run in plan if grid.key(run) not in done]
+    if executor.capacity > 1:
+        # Longest first (Stage 1 runs, which the matched arms also wait for), so that the
+        # last fits do not leave workers idle; serially the plan's order is kept.
+        todo.sort(key=lambda run: run.arm is not Arm.TLP)
     grid.log(
         f"skeegvid benchmark: {len(plan)} runs, {len(plan) - len(todo)} already in {grid.csv}, "
         f"{len(todo)} to go ({grid.name}, {grid.protocol}, budget {grid.budget}: max_epochs "
