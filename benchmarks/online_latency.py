@@ -307,7 +307,7 @@ def main(argv=None) -> int:
     )
     res["machine"] = (
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
-        f"{load[0]:.2f} at the end (other benchmarks running), torch {torch.__version__}, "
+        f"{load[0]:.2f} at the end, torch {torch.__version__}, "
         "1 thread"
     )
     out = Path(args.out)
