@@ -31,7 +31,7 @@ from skeegvid.evaluation.results import (  # noqa: E402
     KEY,
     _append,
     _done_keys,
-    _read_results,
+    read_results,
     select_rows,
 )
 
@@ -50,10 +50,10 @@ def share_runs(source: Path, destination: Path) -> int:
 
     Returns the number of runs (a run is every row with one :data:`KEY`) copied.
     """
-    runs = _read_results(source / "results.csv")
+    runs = read_results(source / "results.csv")
     rows = pd.concat([select_rows(runs, **SHARED, **arm) for arm in ARMS])
     target = destination / "results.csv"
-    done = _done_keys(_read_results(target))
+    done = _done_keys(read_results(target))
     keys = [tuple(str(v) for v in row) for row in rows[KEY].itertuples(index=False)]
     new = rows[[key not in done for key in keys]]
     if not new.empty:

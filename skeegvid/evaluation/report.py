@@ -28,7 +28,7 @@ from .report_tables import (
     per_seed,
     training_section,
 )
-from .results import KEY, NA, _read_results
+from .results import KEY, NA, read_results
 from .unlabeled_report import is_study, plot_label_scarcity, unlabeled_section
 
 __all__ = ["make_report"]
@@ -53,12 +53,12 @@ INTRO = (
 def _load(results_csv) -> pd.DataFrame:
     """Read a results file for the tables.
 
-    :func:`~skeegvid.evaluation.results._read_results` fills and types the
+    :func:`~skeegvid.evaluation.results.read_results` fills and types the
     columns an older file lacks; here a run without Stage 1 (plain, anchors) is also
     given :data:`~skeegvid.evaluation.results.NA` for every Stage 1 setting,
     whatever its row says, so that it pairs with each TLP configuration.
     """
-    frame = _read_results(Path(results_csv))
+    frame = read_results(Path(results_csv))
     frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)
