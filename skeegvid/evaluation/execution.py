@@ -20,6 +20,7 @@ arrays are sent with the tasks (to a dask cluster once, scattered).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import os
 from dataclasses import dataclass, field
 
 import pandas as pd
@@ -270,6 +271,25 @@ class DaskExecutor(SerialExecutor):
     def close(self) -> None:
         """Disconnect (the cluster keeps running)."""
         self.client.close()
+
+
+def threads_per_worker(n_jobs: int) -> int:
+    """Torch threads for each of ``n_jobs`` local workers: the free cores, shared.
+
+    Parameters
+    ----------
+    n_jobs : int
+
+    Returns
+    -------
+    int
+        ``cores // n_jobs``, at least 1 (cores: those this process may run on).
+    """
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - macOS and Windows
+        cores = os.cpu_count() or 1
+    return max(cores // int(n_jobs), 1)
 
 
 def make_executor(n_jobs: int = 1, scheduler: str | None = None):

@@ -62,7 +62,7 @@ import pandas as pd
 
 from .data import _resolve_dataset, load_dataset
 from .driver import Grid, execute
-from .execution import PROTOCOLS, make_executor
+from .execution import PROTOCOLS, make_executor, threads_per_worker
 from .grid import (
     ANCHORS,
     ARMS,
@@ -184,7 +184,9 @@ def run_benchmark(
     scheduler : str, optional
         Address of a ``dask.distributed`` scheduler to run the fits on.
     threads : int, optional
-        Torch threads of each fit (default: leave the process's setting).
+        Torch threads of each fit (default: with ``n_jobs > 1``, the free cores
+        shared among the workers, at least one each; otherwise the process's
+        setting).
 
     Returns
     -------
@@ -215,6 +217,9 @@ def _run(dataset, protocol, out, verbose, n_jobs, scheduler, **options) -> pd.Da
         else:
             folds = sorted(pd.unique(meta["subject"]).tolist())
         grid.subjects = None if protocol == "loso" or subjects is None else tuple(subjects)
+        if grid.threads is None and not scheduler and int(n_jobs) > 1:
+            # N workers that each take every core run up to 10x slower: share them
+            grid.threads = threads_per_worker(int(n_jobs))
         _log_invocation(out / "invocations.jsonl", grid.record())
         plan = list(plan_runs(grid.models, grid.pretrain, grid.seeds, *grid.axes, folds))
         executor = make_executor(n_jobs, scheduler)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from skeegvid.evaluation.execution import threads_per_worker
 from skeegvid.evaluation.results import KEY
 from skeegvid.evaluation.runner import run_benchmark
 
@@ -23,7 +24,9 @@ SAME = [
     "patience",
     "threads",
 ]
-GRID = dict(models="tsrl,eegnet", pretrain="all", seeds="0", max_epochs=3, patience=2)
+#: One torch thread per fit everywhere (the CLI's default): rows fitted with other
+#: thread counts may differ in the last bits.
+GRID = dict(models="tsrl,eegnet", pretrain="all", seeds="0", max_epochs=3, patience=2, threads=1)
 
 
 def _sorted(frame: pd.DataFrame) -> pd.DataFrame:
@@ -46,6 +49,19 @@ def test_n_jobs_2_gives_the_serial_rows(tmp_path, serial):
     pd.testing.assert_frame_equal(_sorted(frame), serial)
     assert not (tmp_path / "checkpoints").exists() or not any((tmp_path / "checkpoints").iterdir())
     assert (frame["threads"] == 1).all() and frame["versions"].str.contains("torch=").all()
+
+
+def test_workers_share_the_cores_by_default(tmp_path):
+    grid = {**GRID, "models": "tsrl", "pretrain": "no", "threads": None}
+    frame = run_benchmark(
+        _tiny_dataset(sfreq=100.0), "pooled", out=tmp_path, verbose=False, n_jobs=2, **grid
+    )
+    assert (frame["threads"] == threads_per_worker(2)).all()
+
+
+def test_threads_per_worker_shares_the_free_cores(monkeypatch):
+    monkeypatch.setattr("os.sched_getaffinity", lambda pid: set(range(16)), raising=False)
+    assert [threads_per_worker(n) for n in (1, 2, 3, 16, 32)] == [16, 8, 5, 1, 1]
 
 
 @pytest.mark.slow
