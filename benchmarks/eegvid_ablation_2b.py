@@ -10,10 +10,10 @@ made on those columns only. The evaluation sessions' window and trial accuracy
 are recorded in a separate table, for the final report, never to choose.
 
 Option sets that change Stage 1 only (intent dropout, the Stage 1 selection
-rule) leave the ``no`` arm unchanged: their ``no`` rows are not run (the
-``paper`` row is that arm). Rows are keyed by option set, arm, seed, budget,
-subjects and epoch cap; a rerun skips the rows already in the JSON file
-(resumable), and ``--force`` reruns them::
+rule) or the pretrained parts only (their fine-tuning rate) leave the ``no``
+arm unchanged: their ``no`` rows are not run (the ``paper`` row is that arm).
+Rows are keyed by option set, arm, seed, budget, subjects and epoch cap; a
+rerun skips the rows already in the JSON file (resumable), and ``--force`` reruns them::
 
     python benchmarks/eegvid_ablation_2b.py --budget cpu --seeds 0 1 2 \\
         --options paper intent_drop smooth select_cls select_rise decoder_drop augment
@@ -51,6 +51,8 @@ OPTION_SETS: dict[str, dict] = {
     "select_rise": {"stage1_criterion": {"selection_cls_rise": 10.0}},
     # the encoder's dropout (Transformer and fusion) and the decoder's
     "decoder_drop": {"module_kwargs": {"dropout": 0.3}, "stage2": {"decoder_dropout": 0.5}},
+    # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
+    "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
         "augment": [
             ["FTSurrogate", {"probability": 0.5, "phase_noise_magnitude": 0.5}],
@@ -63,6 +65,15 @@ STAGE1_KEYS = ["valid_loss", "valid_selection", "train_cls", "valid_cls", "valid
                "valid_latent_nmse"]  # fmt: skip
 STAGE2_KEYS = ["train_ce", "valid_ce", "train_acc", "valid_acc"]
 STAGE2_OPTIONS = ("stage2", "stage2_criterion", "module_kwargs", "augment")
+#: Stage 2 parameters that act on the pretrained parts only (no effect without Stage 1).
+TLP_ONLY_PARAMS = ("pretrained_lr_scale",)
+
+
+def changes_plain(name: str) -> bool:
+    """Whether option set ``name`` changes the arm without Stage 1 at all."""
+    options = OPTION_SETS[name]
+    stage2 = {k for k in options.get("stage2", {}) if k not in TLP_ONLY_PARAMS}
+    return bool(stage2) or any(k in options for k in STAGE2_OPTIONS if k != "stage2")
 
 
 def _curves(history, keys) -> dict[str, list[float | None]]:
@@ -114,6 +125,31 @@ def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, d
     return pipe.set_params(**params)
 
 
+def rule_accuracies(clf, Xt, y) -> dict[str, float]:
+    """Trial accuracy of each trial rule (``decision``) from one run of the model.
+
+    Parameters
+    ----------
+    clf : EEGVIDClassifier
+        Fitted.
+    Xt : ndarray
+        Trials after the Pipeline's preprocessing.
+    y : ndarray
+        Their labels.
+    """
+    from scipy.special import log_softmax
+
+    from skeegvid.decisions import DECISIONS, aggregate_windows
+
+    logp = log_softmax(clf.decision_function_windows(Xt), axis=1)
+    _, _, window_trial = clf.predict_with_windows(Xt)
+    counts = np.bincount(window_trial, minlength=len(Xt))
+    return {
+        rule: float(np.mean(clf.classes_[aggregate_windows(logp, counts, rule).argmax(1)] == y))
+        for rule in DECISIONS
+    }
+
+
 def _at(curves: dict, key: str, epoch: int):
     values = curves.get(key)
     return None if not values else values[epoch - 1]
@@ -139,9 +175,15 @@ def run_row(name, arm, seed, args, X, y, train) -> dict:
         s1 = {"n_epochs": pre.n_epochs_, "selected_epoch": pre.selected_epoch_}
         s1["curves"] = _curves(pre.history_, STAGE1_KEYS)
         row["stage1"] = s1
+    # the trial rules, on the validation trials (the events the fit held out)
+    X_fit, y_fit = X[train], np.asarray(y[train])
+    val = np.asarray(clf.val_events_)
+    row["valid_trial_rules"] = rule_accuracies(clf, est[:-1].transform(X_fit[val]), y_fit[val])
     # recorded for the final numbers only: never read to choose an option set
-    trial_pred, window_pred, window_trial = clf.predict_with_windows(est[:-1].transform(X[~train]))
+    X_test = est[:-1].transform(X[~train])
+    trial_pred, window_pred, window_trial = clf.predict_with_windows(X_test)
     y_test = np.asarray(y[~train])
+    row["test_trial_rules"] = rule_accuracies(clf, X_test, y_test)
     row["test_window_accuracy"] = float(np.mean(window_pred == y_test[window_trial]))
     row["test_trial_accuracy"] = float(np.mean(trial_pred == y_test))
     return row
@@ -160,6 +202,11 @@ def _fmt(value, pct=False) -> str:
     if value is None:
         return "–"
     return f"{100 * value:.1f}" if pct else f"{value:.3f}"
+
+
+def _rules(row: dict, split: str) -> str:
+    rules = row.get(f"{split}_trial_rules") or {}
+    return " | ".join(_fmt(rules.get(rule), True) for rule in ("trial", "vote", "last"))
 
 
 def markdown(rows: list[dict], command: str, note: str = "") -> str:
@@ -204,15 +251,26 @@ def markdown(rows: list[dict], command: str, note: str = "") -> str:
         )
     lines += [
         "",
+        "Trial rules on the validation trials (`decision`: mean log-probability, "
+        "majority vote, last window), trial accuracy %:",
+        "",
+        "| options | arm | seed | trial | vote | last |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['options']} | {r['arm']} | {r['seed']} | {_rules(r, 'valid')} |")
+    lines += [
+        "",
         "## Evaluation sessions (recorded for the final report; not for choosing)",
         "",
-        "| options | arm | seed | window % | trial % |",
-        "|---|---|---|---|---|",
+        "| options | arm | seed | window % | trial % | trial, vote, last % |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['options']} | {r['arm']} | {r['seed']} | "
-            f"{_fmt(r['test_window_accuracy'], True)} | {_fmt(r['test_trial_accuracy'], True)} |"
+            f"{_fmt(r['test_window_accuracy'], True)} | {_fmt(r['test_trial_accuracy'], True)} "
+            f"| {_rules(r, 'test').replace(' | ', ', ')} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -250,8 +308,7 @@ def main(argv=None) -> Path:
     rows = json.loads(path.read_text())["rows"] if path.exists() else []
     done = {_key(r) for r in rows}
     plan = [(n, a, s) for s in args.seeds for n in args.options for a in args.arms
-            if not (a == "no" and n != "paper" and not any(k in OPTION_SETS[n]
-                                                           for k in STAGE2_OPTIONS))]  # fmt: skip
+            if a == "yes" or n == "paper" or changes_plain(n)]  # fmt: skip
     todo = [p for p in plan if args.force or _key(args, *p) not in done]
     print(f"{len(plan)} rows planned, {len(plan) - len(todo)} done, {len(todo)} to run")
     if todo:

@@ -195,6 +195,7 @@ class ContextEstimatorMixin:
         batch_counts: np.ndarray,
         selection=None,
         monitor: str = "valid_loss",
+        param_groups: list | None = None,
         **criterion_params,
     ) -> None:
         """Train ``module`` with skorch on event batches; set ``module_`` and ``history_``.
@@ -206,7 +207,8 @@ class ContextEstimatorMixin:
         ``score(terms) -> float`` recorded per epoch as ``*_selection``
         (Stage 1; see
         :meth:`~skeegvid.nn.objectives.Stage1Criterion.selection_score`), and
-        ``monitor`` what early stopping watches.
+        ``monitor`` what early stopping watches; ``param_groups`` (skorch's
+        ``(pattern, options)`` pairs) gives parameters their own learning rate.
         """
         from skorch.helper import predefined_split
 
@@ -223,6 +225,7 @@ class ContextEstimatorMixin:
             optimizer=torch.optim.AdamW,
             lr=self.lr,
             optimizer__weight_decay=self.weight_decay,
+            **({"optimizer__param_groups": param_groups} if param_groups else {}),
             # One fused kernel per step instead of a loop over parameters: the
             # same update rule, fewer kernel launches.
             **({"optimizer__fused": True} if _has_fused_adamw(self.device) else {}),

@@ -88,6 +88,11 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         Width ``d`` of the latent states.
     decoder_dropout : float, default=0.1
         Dropout of the EEG-VID decoder ``C_omega``.
+    pretrained_lr_scale : float, default=1.0
+        Stage 2 learning rate of the parts Stage 1 trained, as a fraction of
+        ``lr`` (discriminative fine-tuning); the fresh decoder or head keeps
+        ``lr``. ``1.0`` is one rate for all, as in the paper. Without Stage 1
+        nothing is pretrained and this has no effect.
     device : str, default="cpu"
         Torch device of both stages, e.g. ``"cuda"``.
     random_state : int, RandomState or None
@@ -150,6 +155,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         scaling: str | None = "global",
         latent_dim: int = 128,
         decoder_dropout: float = 0.1,
+        pretrained_lr_scale: float = 1.0,
         device: str = "cpu",
         random_state=None,
         verbose: int = 1,
@@ -175,6 +181,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         self.scaling = scaling
         self.latent_dim = latent_dim
         self.decoder_dropout = decoder_dropout
+        self.pretrained_lr_scale = pretrained_lr_scale
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
@@ -343,11 +350,26 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             terms=terms,
             ema_decay=ema_decay,
             batch_counts=counts[train_events],
+            param_groups=self._pretrained_groups(module),
             lambda_ce=self.lambda_ce,
             lambda_coord=self.lambda_coord,
             lambda_keep=self.lambda_keep,
             grid_shape=self.grid_shape,
         )
+
+    def _pretrained_groups(self, module) -> list | None:
+        """skorch ``param_groups`` giving the Stage 1 parameters their own rate."""
+        scale = float(self.pretrained_lr_scale)
+        if not scale > 0:
+            raise ValueError(f"pretrained_lr_scale must be positive, got {scale}.")
+        if scale == 1.0 or self.pretrainer_ is None:
+            return None
+        if self.tlp_decoder_:
+            patterns = ["tlp.*"]
+        else:  # what Stage 1 transferred into the backbone (its fresh head excluded)
+            fresh = {f"backbone.{k}" for k in self.not_transferred_}
+            patterns = _patterns_without(dict(module.named_parameters()), fresh)
+        return [(pattern, {"lr": self.lr * scale}) for pattern in patterns]
 
     def _rebuild_module(self):
         """An unfitted Stage 2 network of the fitted shape (for :func:`skeegvid.load`)."""
@@ -367,6 +389,31 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         tags.input_tags.three_d_array = True
         tags.input_tags.two_d_array = False
         return tags
+
+
+def _patterns_without(named: dict, excluded: set) -> list[str]:
+    """skorch patterns matching every name of ``named`` but ``excluded``, few of them.
+
+    A submodule holding no excluded name is one ``prefix.*`` pattern, so the
+    optimiser gets a few groups rather than one per tensor.
+    """
+    patterns, seen = [], set()
+    for name in named:
+        if name in excluded:
+            continue
+        parts = name.split(".")
+        for depth in range(1, len(parts)):
+            prefix = ".".join(parts[:depth]) + "."
+            if not any(e.startswith(prefix) for e in excluded):
+                break
+        else:
+            prefix = None
+        if prefix is None:
+            patterns.append(name)
+        elif prefix not in seen:
+            seen.add(prefix)
+            patterns.append(prefix + "*")
+    return patterns
 
 
 def calibrate(decoder: EEGVIDClassifier, X_cal, y_cal, *, warm_start: bool = True, **params):
