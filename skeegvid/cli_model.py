@@ -161,6 +161,7 @@ def _run_fit(args) -> int:
             max_epochs=args.epochs,
             patience=args.patience,
             verbose=int(not args.quiet),
+            causal=args.causal,
         )
         model.fit(trials.X, trials.y)
     save(model, out, overwrite=args.overwrite)
@@ -241,6 +242,11 @@ def add_model_parsers(subparsers) -> None:
     p.add_argument("--epochs", type=int, help="max epochs per stage (default: the budget's)")
     p.add_argument("--patience", type=int, help="early-stopping patience (default: the budget's)")
     p.add_argument("--seed", type=int, default=0, help="random seed (split, init, shuffling)")
+    p.add_argument(
+        "--causal",
+        action="store_true",
+        help="train behind causal filters, as 'skeegvid online' filters (for a live model)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     p.add_argument("-q", "--quiet", action="store_true", help="no epoch tables")
     p.set_defaults(func=_run_fit)

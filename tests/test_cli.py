@@ -185,6 +185,17 @@ def test_fit_reads_3d_trials_and_predict_needs_no_labels(tmp_path, capsys):
     assert len(printed.out.splitlines()) == 25 and "accuracy" not in printed.err
 
 
+def test_fit_causal_trains_as_online_decodes(tmp_path, capsys):
+    from skeegvid.persistence import load
+
+    data = _trials_npz(tmp_path / "rec.npz", ragged=False)
+    model = tmp_path / "live.zip"
+    argv = ["fit", "--data", str(data), "--model", "eegnet", "--no-pretrain", "--out", str(model)]
+    assert main([*argv, "--causal", "--epochs", "1", "-q"]) == 0
+    bandpass = load(model)["preprocessing"].named_steps["bandpass"]
+    assert type(bandpass).__name__ == "CausalBandPass"
+
+
 def test_fit_input_errors_are_one_line(tmp_path, capsys):
     import numpy as np
 

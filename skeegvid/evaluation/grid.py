@@ -213,6 +213,7 @@ def make_estimator(
     patience: int | None = None,
     verbose: int = 0,
     checkpoint_dir=None,
+    causal: bool = False,
     **params,
 ):
     """The Pipeline of one benchmark run (preprocessing inside, fitted on training data).
@@ -243,6 +244,10 @@ def make_estimator(
     checkpoint_dir : path-like, optional
         Each stage gets a :class:`~skeegvid.callbacks.TrainingCheckpoint` in
         ``<checkpoint_dir>/stage1`` or ``/stage2`` (every epoch; a refit resumes).
+    causal : bool, default=False
+        Causal filters in the preprocessing, as an online decoder applies them
+        (see :func:`~skeegvid.preprocessing.make_preprocessing`); the benchmark's
+        zero-phase filters otherwise.
     **params
         Extra parameters of either stage, given to each stage that has it
         (e.g. ``batch_size`` to both, ``heads`` to Stage 1).
@@ -290,7 +295,7 @@ def make_estimator(
     )
     # No standardisation step here: fitted on every training trial, it would see
     # the validation events that the estimator splits off inside fit (method §2).
-    preprocessing = make_preprocessing(float(sfreq), standardize=False)
+    preprocessing = make_preprocessing(float(sfreq), standardize=False, causal=causal)
     return WindowPipeline([("preprocessing", preprocessing), ("classifier", clf)])
 
 
