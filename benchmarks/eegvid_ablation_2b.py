@@ -51,6 +51,14 @@ OPTION_SETS: dict[str, dict] = {
     "select_rise": {"stage1_criterion": {"selection_cls_rise": 10.0}},
     # the encoder's dropout (Transformer and fusion) and the decoder's
     "decoder_drop": {"module_kwargs": {"dropout": 0.3}, "stage2": {"decoder_dropout": 0.5}},
+    # stronger AdamW weight decay, both stages (the method's is 1e-4)
+    "weight_decay": {"stage1": {"weight_decay": 0.05}, "stage2": {"weight_decay": 0.05}},
+    # a smaller encoder and latent: 0.31 M parameters instead of 1.05 M on 3 channels
+    "compact": {
+        "module_kwargs": {"emb_dim": 32, "n_layers": 1},
+        "stage1": {"latent_dim": 64},
+        "stage2": {"latent_dim": 64},
+    },
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
