@@ -283,6 +283,43 @@ def markdown(rows: list[dict], command: str, note: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot(rows: list[dict], path: Path) -> None:
+    """Validation accuracy per option set and arm; Stage 1's validation CE curves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(r["options"] for r in rows))
+    fig, (ax_acc, ax_cls) = plt.subplots(1, 2, figsize=(11, 4))
+    for offset, arm, color in [(-0.15, "yes", "tab:blue"), (0.15, "no", "tab:gray")]:
+        for r in rows:
+            if r["arm"] == arm and r["valid_acc"] is not None:
+                ax_acc.plot(names.index(r["options"]) + offset, 100 * r["valid_acc"], "o",
+                            color=color, label=f"with Stage 1 ({arm})" if arm == "yes"
+                            else "without (no)")  # fmt: skip
+    handles, labels = ax_acc.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))  # one entry per arm
+    ax_acc.legend(unique.values(), unique.keys(), frameon=False)
+    ax_acc.set_xticks(range(len(names)), names, rotation=35, ha="right")
+    ax_acc.set_xlim(-0.5, len(names) - 0.5)
+    ax_acc.set_ylabel("Stage 2 validation window accuracy (%)")
+    ax_acc.set_title("Restored epoch, each dot a seed")
+    for r in rows:
+        curve = (r.get("stage1") or {}).get("curves", {}).get("valid_cls")
+        if curve:
+            ax_cls.plot(range(1, len(curve) + 1), curve, label=f"{r['options']} s{r['seed']}")
+    ax_cls.axhline(np.log(2), color="k", lw=0.8, ls=":")
+    ax_cls.set_xlabel("Stage 1 epoch")
+    ax_cls.set_ylabel("validation weak-label CE (ln 2 dotted)")
+    ax_cls.set_title("Does the intent head overfit?")
+    if ax_cls.lines[1:]:
+        ax_cls.legend(fontsize=7, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> Path:
     from skeegvid.datasets import BCIIV2bLocal
     from skeegvid.evaluation.data import load_dataset, split_sessions
@@ -329,10 +366,12 @@ def main(argv=None) -> Path:
         rows = [r for r in rows if _key(r) != _key(row)] + [row]
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
+        plot(rows, stem.with_suffix(".png"))
         print(f"   S2 valid acc {_fmt(row['valid_acc'], True)} % ({row['fit_time_s']:.0f} s)")
     if rows:  # a rerun with nothing left to do still re-renders both files
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
+        plot(rows, stem.with_suffix(".png"))
     return stem
 
 
