@@ -59,6 +59,8 @@ OPTION_SETS: dict[str, dict] = {
         "stage1": {"latent_dim": 64},
         "stage2": {"latent_dim": 64},
     },
+    # the paper's learning rates (3e-4 / 1e-4) under the budget's epoch caps
+    "paper_lr": {"stage1": {"lr": 3e-4}, "stage2": {"lr": 1e-4}},
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
