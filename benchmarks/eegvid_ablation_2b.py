@@ -308,14 +308,19 @@ def plot(rows: list[dict], path: Path) -> None:
     ax_acc.set_ylabel("Stage 2 validation window accuracy (%)")
     ax_acc.set_title("Restored epoch, each dot a seed")
     for r in rows:
-        curve = (r.get("stage1") or {}).get("curves", {}).get("valid_cls")
+        stage1 = r.get("stage1") or {}
+        curve = stage1.get("curves", {}).get("valid_cls")
         if curve:
-            ax_cls.plot(range(1, len(curve) + 1), curve, label=f"{r['options']} s{r['seed']}")
+            (line,) = ax_cls.plot(
+                range(1, len(curve) + 1), curve, label=f"{r['options']} s{r['seed']}"
+            )
+            kept = stage1["selected_epoch"]
+            ax_cls.plot(kept, curve[kept - 1], "o", color=line.get_color())  # the kept epoch
     ax_cls.axhline(np.log(2), color="k", lw=0.8, ls=":")
     ax_cls.set_xlabel("Stage 1 epoch")
     ax_cls.set_ylabel("validation weak-label CE (ln 2 dotted)")
-    ax_cls.set_title("Does the intent head overfit?")
-    if ax_cls.lines[1:]:
+    ax_cls.set_title("Stage 1's intent head on the validation trials (dot: kept epoch)")
+    if ax_cls.get_legend_handles_labels()[0]:
         ax_cls.legend(fontsize=7, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -352,7 +357,8 @@ def main(argv=None) -> Path:
     stem = Path(args.out) / args.name
     stem.parent.mkdir(parents=True, exist_ok=True)
     path = stem.with_suffix(".json")
-    rows = json.loads(path.read_text())["rows"] if path.exists() else []
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    rows = stored.get("rows", [])
     done = {_key(r) for r in rows}
     plan = [(n, a, s) for s in args.seeds for n in args.options for a in args.arms
             if a == "yes" or n == "paper" or changes_plain(n)]  # fmt: skip
@@ -370,6 +376,8 @@ def main(argv=None) -> Path:
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
         plot(rows, stem.with_suffix(".png"))
         print(f"   S2 valid acc {_fmt(row['valid_acc'], True)} % ({row['fit_time_s']:.0f} s)")
+    if not todo and stored.get("command"):  # a re-render keeps the command that ran the rows
+        command = stored["command"]
     if rows:  # a rerun with nothing left to do still re-renders both files
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
