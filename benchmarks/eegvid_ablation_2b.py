@@ -152,8 +152,7 @@ def rule_accuracies(clf, Xt, y) -> dict[str, float]:
     from skeegvid.decisions import DECISIONS, aggregate_windows
 
     logp = log_softmax(clf.decision_function_windows(Xt), axis=1)
-    _, _, window_trial = clf.predict_with_windows(Xt)
-    counts = np.bincount(window_trial, minlength=len(Xt))
+    counts = np.bincount(clf.window_trial_index(Xt), minlength=len(Xt))  # no second run
     return {
         rule: float(np.mean(clf.classes_[aggregate_windows(logp, counts, rule).argmax(1)] == y))
         for rule in DECISIONS

@@ -364,12 +364,13 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             raise ValueError(f"pretrained_lr_scale must be positive, got {scale}.")
         if scale == 1.0 or self.pretrainer_ is None:
             return None
+        scaled = {"lr": self.lr * scale}
         if self.tlp_decoder_:
-            patterns = ["tlp.*"]
-        else:  # what Stage 1 transferred into the backbone (its fresh head excluded)
-            fresh = {f"backbone.{k}" for k in self.not_transferred_}
-            patterns = _patterns_without(dict(module.named_parameters()), fresh)
-        return [(pattern, {"lr": self.lr * scale}) for pattern in patterns]
+            return [("tlp.*", scaled)]
+        # skorch gives a parameter the group of the first pattern it matches: what
+        # Stage 1 did not transfer (the fresh head) keeps lr, everything else is scaled
+        fresh = [(f"backbone.{name}", {"lr": self.lr}) for name in self.not_transferred_]
+        return [*fresh, ("*", scaled)]
 
     def _rebuild_module(self):
         """An unfitted Stage 2 network of the fitted shape (for :func:`skeegvid.load`)."""
@@ -389,31 +390,6 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         tags.input_tags.three_d_array = True
         tags.input_tags.two_d_array = False
         return tags
-
-
-def _patterns_without(named: dict, excluded: set) -> list[str]:
-    """skorch patterns matching every name of ``named`` but ``excluded``, few of them.
-
-    A submodule holding no excluded name is one ``prefix.*`` pattern, so the
-    optimiser gets a few groups rather than one per tensor.
-    """
-    patterns, seen = [], set()
-    for name in named:
-        if name in excluded:
-            continue
-        parts = name.split(".")
-        for depth in range(1, len(parts)):
-            prefix = ".".join(parts[:depth]) + "."
-            if not any(e.startswith(prefix) for e in excluded):
-                break
-        else:
-            prefix = None
-        if prefix is None:
-            patterns.append(name)
-        elif prefix not in seen:
-            seen.add(prefix)
-            patterns.append(prefix + "*")
-    return patterns
 
 
 def calibrate(decoder: EEGVIDClassifier, X_cal, y_cal, *, warm_start: bool = True, **params):
