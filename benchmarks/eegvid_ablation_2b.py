@@ -13,7 +13,11 @@ Option sets that change Stage 1 only (intent dropout, the Stage 1 selection
 rule) or the pretrained parts only (their fine-tuning rate) leave the ``no``
 arm unchanged: their ``no`` rows are not run (the ``paper`` row is that arm).
 Rows are keyed by option set, arm, seed, budget, subjects and epoch cap; a
-rerun skips the rows already in the JSON file (resumable), and ``--force`` reruns them::
+rerun skips the rows already in the JSON file, and ``--force`` reruns them. Each
+stage of a row checkpoints every epoch under ``<out>/checkpoints/<name>/`` (the
+benchmark's :class:`~skeegvid.callbacks.TrainingCheckpoint`), so a run stopped
+mid-fit continues that fit from its last epoch; the folder goes once the row is
+written::
 
     python benchmarks/eegvid_ablation_2b.py --budget cpu --seeds 0 1 2 \\
         --options paper intent_drop smooth select_cls select_rise decoder_drop augment
@@ -24,7 +28,9 @@ Writes ``<out>/<name>.{json,md}`` (default ``benchmarks/results/eegvid_ablation_
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import shutil
 import sys
 import time
 import warnings
@@ -96,8 +102,9 @@ def _transforms(specs, seed: int) -> list:
     return [(name, {**kwargs, "random_state": seed}) for name, kwargs in specs]
 
 
-def _callbacks(options: dict, stage: str, seed: int) -> list:
-    from skeegvid.callbacks import CriterionOptions
+def _callbacks(options: dict, stage: str, seed: int, checkpoint_dir=None) -> list:
+    """The option set's callbacks of ``stage``, then its checkpoint (with a folder)."""
+    from skeegvid.callbacks import CriterionOptions, TrainingCheckpoint
     from skeegvid.nn.augment import AugmentBatches
 
     out = []
@@ -105,11 +112,18 @@ def _callbacks(options: dict, stage: str, seed: int) -> list:
         out.append(CriterionOptions(**options[f"{stage}_criterion"]))
     if options.get("augment"):
         out.append(AugmentBatches(_transforms(options["augment"], seed)))
+    if checkpoint_dir is not None:
+        out.append(TrainingCheckpoint(Path(checkpoint_dir) / stage))
     return out
 
 
-def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, device: str = "cpu"):
-    """The Pipeline of one row: the benchmark's, with the option set applied."""
+def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, device: str = "cpu",
+          checkpoint_dir=None):  # fmt: skip
+    """The Pipeline of one row: the benchmark's, with the option set applied.
+
+    With ``checkpoint_dir``, each stage saves its training state every epoch in
+    ``<checkpoint_dir>/stage1`` or ``/stage2``, and a refit resumes from it.
+    """
     from skeegvid.evaluation.grid import make_estimator
 
     options = OPTION_SETS[name]
@@ -123,13 +137,13 @@ def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, d
         device=device,
     )
     params = {f"classifier__{k}": v for k, v in options.get("stage2", {}).items()}
-    params["classifier__callbacks"] = _callbacks(options, "stage2", seed) or None
+    params["classifier__callbacks"] = _callbacks(options, "stage2", seed, checkpoint_dir) or None
     if options.get("module_kwargs"):
         params["classifier__module_kwargs"] = options["module_kwargs"]
     if arm == "yes":
         pre = "classifier__pretrain__"
         params.update({pre + k: v for k, v in options.get("stage1", {}).items()})
-        params[pre + "callbacks"] = _callbacks(options, "stage1", seed) or None
+        params[pre + "callbacks"] = _callbacks(options, "stage1", seed, checkpoint_dir) or None
         if options.get("module_kwargs"):
             params[pre + "module_kwargs"] = options["module_kwargs"]
     return pipe.set_params(**params)
@@ -164,9 +178,9 @@ def _at(curves: dict, key: str, epoch: int):
     return None if not values else values[epoch - 1]
 
 
-def run_row(name, arm, seed, args, X, y, train) -> dict:
+def run_row(name, arm, seed, args, X, y, train, checkpoint_dir=None) -> dict:
     """Fit one row; return its record (validation curves first, test accuracy apart)."""
-    est = build(name, arm, seed, args.budget, args.max_epochs, args.device)
+    est = build(name, arm, seed, args.budget, args.max_epochs, args.device, checkpoint_dir)
     start = time.perf_counter()
     est.fit(X[train], y[train])
     fit_time = time.perf_counter() - start
@@ -205,6 +219,11 @@ def _key(row_or_args, name=None, arm=None, seed=None) -> str:
                            r["max_epochs"]])  # fmt: skip
     a = row_or_args
     return json.dumps([name, arm, seed, a.budget, a.subjects or "all", a.max_epochs])
+
+
+def checkpoint_folder(out: Path, name: str, key: str) -> Path:
+    """Where row ``key`` of results ``name`` keeps its checkpoints while it runs."""
+    return Path(out) / "checkpoints" / name / hashlib.sha1(key.encode()).hexdigest()[:12]
 
 
 def _fmt(value, pct=False) -> str:
@@ -368,12 +387,17 @@ def main(argv=None) -> Path:
         X, y, metadata, _ = load_dataset(dataset, subjects=args.subjects)
         train = split_sessions(metadata, dataset)
     for name, arm, seed in todo:
-        print(f"-- {name} arm={arm} seed={seed}", flush=True)
-        row = run_row(name, arm, seed, args, X, y, train)
+        folder = checkpoint_folder(args.out, args.name, _key(args, name, arm, seed))
+        resumes = " (resumes its checkpoint)" if folder.is_dir() and not args.force else ""
+        if args.force:
+            shutil.rmtree(folder, ignore_errors=True)
+        print(f"-- {name} arm={arm} seed={seed}{resumes}", flush=True)
+        row = run_row(name, arm, seed, args, X, y, train, folder)
         rows = [r for r in rows if _key(r) != _key(row)] + [row]
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
         plot(rows, stem.with_suffix(".png"))
+        shutil.rmtree(folder, ignore_errors=True)  # the row is written: its fit is done
         print(f"   S2 valid acc {_fmt(row['valid_acc'], True)} % ({row['fit_time_s']:.0f} s)")
     if not todo and stored.get("command"):  # a re-render keeps the command that ran the rows
         command = stored["command"]
