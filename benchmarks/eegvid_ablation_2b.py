@@ -67,6 +67,14 @@ OPTION_SETS: dict[str, dict] = {
     },
     # the paper's learning rates (3e-4 / 1e-4) under the budget's epoch caps
     "paper_lr": {"stage1": {"lr": 3e-4}, "stage2": {"lr": 1e-4}},
+    # the paper's rates with the intent head held back: its dropout up, and a
+    # Stage 1 checkpoint rule that weighs its validation CE fully (at these rates
+    # it memorises the labels; its plain arm is paper_lr's, so run it with --arms yes)
+    "paper_lr_intent": {
+        "stage1": {"lr": 3e-4, "intent_kwargs": {"dropout": 0.3, "aux_dropout": 0.5}},
+        "stage2": {"lr": 1e-4},
+        "stage1_criterion": {"selection_cls_weight": 1.0},
+    },
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
