@@ -200,8 +200,10 @@ def _summary(rows: pd.DataFrame, seconds: float) -> str:
 class _State:
     """What the driver knows while the grid runs."""
 
-    def __init__(self, grid: Grid, todo: list[Run], frame: pd.DataFrame, parallel: bool):
-        self.parallel = parallel
+    def __init__(self, grid: Grid, todo: list[Run], frame: pd.DataFrame, capacity: int = 1):
+        self.capacity = max(int(capacity), 1)  # fits that run at once
+        self.parallel = self.capacity > 1
+        self.durations: list[float] = []  # wall seconds of each fit finished this call
         self.queue = list(todo)
         self.inflight: dict = {}  # future -> (run, caps, label, start)
         self.epochs = _tlp_epochs(frame)  # Stage 1 run key -> its two stages' epochs
@@ -209,7 +211,6 @@ class _State:
         self.not_started = 0
         self.numbered = 0  # runs given a number in the log so far
         self.done, self.total = 0, len(todo)  # fits written; fits this call will run
-        self.began = time.perf_counter()
         self.grid = grid
 
     def start(self, run: Run) -> str | dict:
@@ -252,7 +253,7 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
         f"{grid.max_epochs}, patience {grid.patience}"
         + (f"; stop-by {grid.deadline:%Y-%m-%d %H:%M})." if grid.deadline else ").")
     )
-    state = _State(grid, todo, frame, executor.capacity > 1)
+    state = _State(grid, todo, frame, executor.capacity)
     handle = executor.put(data)
     # a bar on a terminal; in a log file, each fit's line says how many are done and left
     bar = tqdm(
@@ -285,10 +286,20 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
         )
 
 
-def _eta(state: _State) -> str:
-    """``"; 3 of 10 fits done, about 2.1 h left"``: the time left from the finished fits."""
+def _eta(state: _State, now: float | None = None) -> str:
+    """``"; 3 of 10 fits done, about 2.1 h left"``: the time left from the finished fits.
+
+    The fits left take the finished fits' mean wall time each, less what the running
+    ones have already run, shared by the workers that will still have a fit (with
+    two workers the first fits finish together: counting them one after the other
+    would double the estimate).
+    """
     done, total = state.done, state.total
-    left = (time.perf_counter() - state.began) / done * (total - done)
+    now = time.perf_counter() if now is None else now
+    remaining = total - done
+    running = sum(now - start for *_, start in state.inflight.values())
+    work = max(float(np.mean(state.durations)) * remaining - running, 0.0)
+    left = work / max(min(state.capacity, remaining), 1)
     when = f"{left / 3600:.1f} h" if left >= 3600 else f"{left / 60:.0f} min"
     return f"; {done} of {total} fits done" + (f", about {when} left" if total > done else "")
 
@@ -377,6 +388,7 @@ def _collect(state: _State, future, bar) -> None:
         first = rows.iloc[0]
         state.epochs[grid.key(run)] = int(first["stage1_epochs"]) + int(first["stage2_epochs"])
     state.done += 1
+    state.durations.append(time.perf_counter() - start)
     if not _append(grid.csv, rows):
         grid.log(f"    {grid.csv} already holds {label}: not appended")
     else:
