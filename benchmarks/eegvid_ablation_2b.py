@@ -112,7 +112,8 @@ def _transforms(specs, seed: int) -> list:
 
 def _callbacks(options: dict, stage: str, seed: int, checkpoint_dir=None) -> list:
     """The option set's callbacks of ``stage``, then its checkpoint (with a folder)."""
-    from skeegvid.callbacks import CriterionOptions, TrainingCheckpoint
+    from skeegvid.callbacks import CriterionOptions
+    from skeegvid.evaluation.grid import _checkpoints  # the benchmark's own, one per stage
     from skeegvid.nn.augment import AugmentBatches
 
     out = []
@@ -120,9 +121,7 @@ def _callbacks(options: dict, stage: str, seed: int, checkpoint_dir=None) -> lis
         out.append(CriterionOptions(**options[f"{stage}_criterion"]))
     if options.get("augment"):
         out.append(AugmentBatches(_transforms(options["augment"], seed)))
-    if checkpoint_dir is not None:
-        out.append(TrainingCheckpoint(Path(checkpoint_dir) / stage))
-    return out
+    return out + _checkpoints(checkpoint_dir, stage)
 
 
 def build(name: str, arm: str, seed: int, budget: str, max_epochs: int | None, device: str = "cpu",
