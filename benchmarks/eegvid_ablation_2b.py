@@ -75,6 +75,11 @@ OPTION_SETS: dict[str, dict] = {
         "stage2": {"lr": 1e-4},
         "stage1_criterion": {"selection_cls_weight": 1.0},
     },
+    # Stage 2 starts the intent branch afresh: the encoder (and predictor) transfer,
+    # the Stage 1 intent head that memorised the training labels does not
+    "reset_intent": {"stage2": {"reset_parts": ["intent"]}},
+    # (its plain arm is paper_lr's: run it with --arms yes)
+    "paper_lr_reset": {"stage1": {"lr": 3e-4}, "stage2": {"lr": 1e-4, "reset_parts": ["intent"]}},
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
@@ -90,7 +95,7 @@ STAGE1_KEYS = ["valid_loss", "valid_selection", "train_cls", "valid_cls", "valid
 STAGE2_KEYS = ["train_ce", "valid_ce", "train_acc", "valid_acc"]
 STAGE2_OPTIONS = ("stage2", "stage2_criterion", "module_kwargs", "augment")
 #: Stage 2 parameters that act on the pretrained parts only (no effect without Stage 1).
-TLP_ONLY_PARAMS = ("pretrained_lr_scale",)
+TLP_ONLY_PARAMS = ("pretrained_lr_scale", "reset_parts")
 
 
 def changes_plain(name: str) -> bool:

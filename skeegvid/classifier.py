@@ -16,6 +16,7 @@ from .braindecode_data import labels_from_dataset
 from .decisions import DECISIONS, WindowDecisionMixin
 from .labels import encode_partial_labels
 from .scaling import check_scaling
+from .transfer import check_reset_parts, reinitialise_parts
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
 
@@ -93,6 +94,14 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         ``lr`` (discriminative fine-tuning); the fresh decoder or head keeps
         ``lr``. ``1.0`` is one rate for all, as in the paper. Without Stage 1
         nothing is pretrained and this has no effect.
+    reset_parts : tuple of {"intent", "predictor"}, default=()
+        Parts of the Stage 1 stack that Stage 2 starts afresh (newly
+        initialised, at the full ``lr``) instead of from their Stage 1
+        weights; the encoder always transfers. ``("intent",)`` drops an
+        intent branch that memorised the training labels in Stage 1 and keeps
+        what the encoder learned. ``()`` transfers the whole stack, as in the
+        paper. Only the EEG-VID decoder keeps the intent branch and predictor,
+        so with a "TLP-" backbone, or without Stage 1, this has no effect.
     device : str, default="cpu"
         Torch device of both stages, e.g. ``"cuda"``.
     random_state : int, RandomState or None
@@ -156,6 +165,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         latent_dim: int = 128,
         decoder_dropout: float = 0.1,
         pretrained_lr_scale: float = 1.0,
+        reset_parts: tuple[str, ...] = (),
         device: str = "cpu",
         random_state=None,
         verbose: int = 1,
@@ -182,6 +192,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         self.latent_dim = latent_dim
         self.decoder_dropout = decoder_dropout
         self.pretrained_lr_scale = pretrained_lr_scale
+        self.reset_parts = reset_parts
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
@@ -222,6 +233,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
     def _fit(self, X, y, init_module=None):
         if self.decision not in DECISIONS:
             raise ValueError(f"decision must be one of {DECISIONS}, got {self.decision!r}.")
+        check_reset_parts(self.reset_parts)
         check_scaling(self.scaling)
         y = labels_from_dataset(X, y, estimator=type(self).__name__)
         X, info = self._validate_fit_input(X)
@@ -294,6 +306,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             if pretrainer is not None:
                 tlp = copy.deepcopy(pretrainer.module_)
                 latent_dim = pretrainer.latent_dim
+                reinitialise_parts(tlp, pretrainer, check_reset_parts(self.reset_parts))
             else:
                 # The same stack as pretrain=True would build, left untrained.
                 template = default_pretrainer(self)
@@ -366,7 +379,10 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             return None
         scaled = {"lr": self.lr * scale}
         if self.tlp_decoder_:
-            return [("tlp.*", scaled)]
+            # the first matching pattern wins: re-initialised parts keep lr
+            reset = check_reset_parts(self.reset_parts)
+            fresh = [(f"tlp.{part}.*", {"lr": self.lr}) for part in reset]
+            return [*fresh, ("tlp.*", scaled)]
         # skorch gives a parameter the group of the first pattern it matches: what
         # Stage 1 did not transfer (the fresh head) keeps lr, everything else is scaled
         fresh = [(f"backbone.{name}", {"lr": self.lr}) for name in self.not_transferred_]
