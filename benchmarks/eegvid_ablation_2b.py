@@ -78,6 +78,8 @@ OPTION_SETS: dict[str, dict] = {
     # Stage 2 starts the intent branch afresh: the encoder (and predictor) transfer,
     # the Stage 1 intent head that memorised the training labels does not
     "reset_intent": {"stage2": {"reset_parts": ["intent"]}},
+    # no weak label guidance in Stage 1 (lambda_cls = 0): nothing there to memorise
+    "lambda0": {"stage1": {"lambda_cls": 0.0}},
     # (its plain arm is paper_lr's: run it with --arms yes)
     "paper_lr_reset": {"stage1": {"lr": 3e-4}, "stage2": {"lr": 1e-4, "reset_parts": ["intent"]}},
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
