@@ -194,10 +194,12 @@ def _at(curves: dict, key: str, epoch: int):
 
 def run_row(name, arm, seed, args, X, y, train, checkpoint_dir=None) -> dict:
     """Fit one row; return its record (validation curves first, test accuracy apart)."""
+    from skeegvid.evaluation.fitting import resumed_seconds
+
     est = build(name, arm, seed, args.budget, args.max_epochs, args.device, checkpoint_dir)
     start = time.perf_counter()
     est.fit(X[train], y[train])
-    fit_time = time.perf_counter() - start
+    fit_time = time.perf_counter() - start + resumed_seconds(est)  # whole fit, if resumed
     clf = est[-1]
     s2 = {"n_epochs": clf.n_epochs_, "selected_epoch": clf.selected_epoch_}
     s2["curves"] = _curves(clf.history_, STAGE2_KEYS)

@@ -254,6 +254,10 @@ class TrainingCheckpoint(Callback):
     resumed_from_ : int
         Epochs restored from the checkpoint at the start of the last fit
         (0 when it started from scratch).
+    resumed_time_ : float
+        Seconds those restored epochs took when they ran (the sum of their
+        ``dur`` in the history), so that a resumed fit can report its whole
+        training time and not only the part after the restart.
 
     Notes
     -----
@@ -368,7 +372,7 @@ class TrainingCheckpoint(Callback):
             raise ValueError(f"every must be a positive integer, got {self.every}.")
         self._fingerprint_ = self._fingerprint(net, X)
         self._max_epochs = net.max_epochs
-        self.resumed_from_ = 0
+        self.resumed_from_, self.resumed_time_ = 0, 0.0
         if not (self.resume and self.path.is_file()):
             return
         try:
@@ -386,6 +390,7 @@ class TrainingCheckpoint(Callback):
         self._restore(net, state)
         done = int(state["epochs_done"])
         self.resumed_from_ = done
+        self.resumed_time_ = float(sum(row.get("dur", 0.0) for row in net.history[:done]))
         # fit_loop reads max_epochs after on_train_begin: run only what is left.
         net.max_epochs = 0 if state["finished"] else max(int(self._max_epochs) - done, 0)
 

@@ -113,6 +113,33 @@ def _training_record(est) -> dict:
     return record
 
 
+def resumed_seconds(est) -> float:
+    """Training seconds of a fitted estimator spent before its last restart.
+
+    A fit resumed from its :class:`~skeegvid.callbacks.TrainingCheckpoint` ran
+    part of its epochs in earlier processes; their durations (restored with
+    the history) are summed over both stages, so ``fit_time`` can report the
+    whole fit. 0 for a fit that ran in one go.
+    """
+    from ..callbacks import TrainingCheckpoint
+
+    final = _final_step(est)
+    stages = [final, getattr(final, "pretrainer_", None)]
+    callbacks = [
+        cb
+        for stage in stages
+        if stage is not None
+        for cb in getattr(stage, "callbacks", None) or []
+    ]
+    return float(
+        sum(
+            getattr(cb, "resumed_time_", 0.0)
+            for cb in callbacks
+            if isinstance(cb, TrainingCheckpoint)
+        )
+    )
+
+
 def _n_windows(est, X) -> int | float:
     size = getattr(_final_step(est), "window_size_", None)
     if not size:
@@ -153,7 +180,8 @@ def _fit_and_score(
     )
     start = time.perf_counter()
     est.fit(X_fit, y_fit)
-    fit_time = time.perf_counter() - start
+    # a fit resumed from its checkpoints counts the epochs run before the restart
+    fit_time = time.perf_counter() - start + resumed_seconds(est)
     X_train, X_test = _subset(X, train), _subset(X, test)
     trial_pred, win_pred, win_index = _predict(est, X_test)
     y_test = y[test]  # first read here, after fit and predict

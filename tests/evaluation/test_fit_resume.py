@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from skorch.callbacks import Callback
 
+from skeegvid.evaluation.fitting import resumed_seconds
 from skeegvid.evaluation.grid import make_estimator
 
 from .test_runner import _tiny_dataset
@@ -52,6 +53,7 @@ def uninterrupted(tmp_path_factory):
     # checkpointing every epoch changes nothing
     whole = _estimator(tmp_path_factory.mktemp("whole")).fit(X, y)
     np.testing.assert_array_equal(whole.predict_proba(X), expected)
+    assert resumed_seconds(whole) == 0.0  # ran in one go
     return X, y, expected, whole.named_steps["classifier"].n_epochs_
 
 
@@ -70,5 +72,12 @@ def test_interrupted_fit_resumes_to_the_uninterrupted_probabilities(
     clf = resumed.named_steps["classifier"]
     checkpoint = clf.callbacks[-1] if interrupt[0] == 2 else clf.pretrainer_.callbacks[-1]
     assert checkpoint.resumed_from_ == interrupt[1]
+    # the fit's time counts the epochs run before the restart, not only the rest
+    # (Stage 1 finished before a Stage 2 cut, so all of its epochs are restored)
+    stage1 = clf.pretrainer_.history_
+    restored = sum(row["dur"] for row in stage1[: interrupt[1] if interrupt[0] == 1 else None])
+    if interrupt[0] == 2:
+        restored += sum(row["dur"] for row in clf.history_[: interrupt[1]])
+    assert resumed_seconds(resumed) == pytest.approx(restored) and restored > 0
     np.testing.assert_array_equal(resumed.predict_proba(X), expected)
     assert clf.n_epochs_ == n_epochs
