@@ -187,6 +187,11 @@ def rule_accuracies(clf, Xt, y) -> dict[str, float]:
     }
 
 
+def _seconds(value) -> str:
+    # None: a row whose time is not known (resumed before restarts were timed)
+    return "–" if value is None else f"{value:.0f}"
+
+
 def _at(curves: dict, key: str, epoch: int):
     values = curves.get(key)
     return None if not values else values[epoch - 1]
@@ -291,7 +296,7 @@ def markdown(rows: list[dict], command: str, note: str = "") -> str:
         lines.append(
             f"| {r['options']} | {r['arm']} | {r['seed']} | {s1_txt} | {cls_txt} "
             f"| {s2['selected_epoch']} / {s2['n_epochs']} | {_fmt(r['valid_ce'])} "
-            f"| {_fmt(r['valid_acc'], True)} | {_fmt(delta, True)} | {r['fit_time_s']:.0f} |"
+            f"| {_fmt(r['valid_acc'], True)} | {_fmt(delta, True)} | {_seconds(r['fit_time_s'])} |"
         )
     lines += [
         "",
