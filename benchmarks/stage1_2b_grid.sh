@@ -62,8 +62,11 @@ c)
 paper)
     # the paper's recipe (issue 33): lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs, no
     # learning-rate schedule; the compute-matched arm keeps patience 100 (column early_stopped)
-    run --protocol pooled --budget paper --models eegnet,shallow --pretrain all --seeds 0-2 \
-        --out $RESULTS/bciciv2b_pooled_paper
+    # seed by seed, so that a queue stopped early has whole pairs (plain, TLP, matched)
+    for seed in 0 1 2; do
+        run --protocol pooled --budget paper --models eegnet,shallow --pretrain all \
+            --seeds $seed --out $RESULTS/bciciv2b_pooled_paper
+    done
     ;;
 *)
     echo "usage: $0 a|b|c|paper" >&2
