@@ -3,25 +3,12 @@
 import numpy as np
 import pytest
 from _data import planted_trials
-from skorch.callbacks import Callback
+from _recorders import TrainBegin
 
 from skeegvid import EEGVIDClassifier
 
 FAST = dict(window_size=64, latent_dim=16, batch_size=32, verbose=0, random_state=0)
 SMALL_EEGVID = dict(emb_dim=16, n_layers=1, n_heads=2)
-
-
-class _Rates(Callback):
-    """Record each parameter's learning rate when training begins."""
-
-    def initialize(self):
-        self.rates_ = None
-        return self
-
-    def on_train_begin(self, net, **kwargs):
-        rate = {id(p): g["lr"] for g in net.optimizer_.param_groups for p in g["params"]}
-        self.rates_ = {name: rate[id(p)] for name, p in net.module_.named_parameters()}
-        self.n_groups_ = len(net.optimizer_.param_groups)
 
 
 def _weights(module, prefix: str) -> dict:
@@ -36,7 +23,7 @@ def _moved(before: dict, after: dict) -> float:
 @pytest.mark.parametrize("module", ["eegvid", "EEGNet"])
 def test_the_pretrained_parts_get_their_own_rate(module):
     X, y = planted_trials(n_trials=32, seed=0)
-    rates = _Rates()
+    rates = TrainBegin()
     kw = {"module_kwargs": SMALL_EEGVID} if module == "eegvid" else {}
     clf = EEGVIDClassifier(
         module, max_epochs=1, lr=1e-3, pretrained_lr_scale=0.1, callbacks=[rates], **FAST, **kw
@@ -54,7 +41,7 @@ def test_the_pretrained_parts_get_their_own_rate(module):
 def test_one_rate_by_default_and_without_stage_1():
     X, y = planted_trials(n_trials=32, seed=0)
     for params in ({}, {"pretrain": False, "pretrained_lr_scale": 0.1}):
-        rates = _Rates()
+        rates = TrainBegin()
         EEGVIDClassifier("EEGNet", max_epochs=1, lr=1e-3, callbacks=[rates], **FAST, **params).fit(
             X, y
         )

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 from _data import planted_trials
-from skorch.callbacks import Callback
+from _recorders import TrainBegin
 
 from skeegvid import EEGVIDClassifier
 from skeegvid.persistence import load, save
@@ -13,22 +13,9 @@ FAST = dict(window_size=64, latent_dim=16, batch_size=32, verbose=0, random_stat
 SMALL_EEGVID = dict(emb_dim=16, n_layers=1, n_heads=2)
 
 
-class _StartWeights(Callback):
-    """Record the Stage 2 network's parameters (and their rates) when training begins."""
-
-    def initialize(self):
-        self.weights_ = None
-        return self
-
-    def on_train_begin(self, net, **kwargs):
-        self.weights_ = {k: v.detach().clone() for k, v in net.module_.named_parameters()}
-        rate = {id(p): g["lr"] for g in net.optimizer_.param_groups for p in g["params"]}
-        self.rates_ = {k: rate[id(p)] for k, p in net.module_.named_parameters()}
-
-
 def _fit(reset_parts, **params):
     X, y = planted_trials(n_trials=32, seed=0)
-    start = _StartWeights()
+    start = TrainBegin()
     clf = EEGVIDClassifier(
         "eegvid", max_epochs=1, lr=1e-3, reset_parts=reset_parts, callbacks=[start],
         module_kwargs=SMALL_EEGVID, **FAST, **params,
