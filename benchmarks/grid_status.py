@@ -334,6 +334,33 @@ def measure_epochs(n_epochs: int = 2) -> dict:
     return times
 
 
+def in_flight(folder: Path) -> pd.DataFrame:
+    """The fits cut off or still running under ``folder/checkpoints`` (one row per stage).
+
+    Read from their :class:`~skeegvid.callbacks.TrainingCheckpoint` files
+    (git-ignored: what this machine holds when the status is written).
+    """
+    import torch
+
+    rows = []
+    for path in sorted(folder.glob("checkpoints/*/stage*/training_checkpoint.pt")):
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        history = json.loads(state["history"])
+        best = [r["epoch"] for r in history if r.get("valid_loss_best")]
+        durations = [r["dur"] for r in history if "dur" in r][-20:]
+        rows.append(
+            {
+                "fit": path.parent.parent.name.rsplit("-", 1)[0],
+                "stage": path.parent.name,
+                "epochs run": len(history),
+                "best epoch": best[-1] if best else np.nan,
+                "finished": bool(state["finished"]),
+                "s/epoch (last 20)": round(float(np.median(durations)), 1) if durations else np.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
 def main() -> None:
     if "--measure" in sys.argv[1:]:
         measure_epochs()
@@ -396,6 +423,18 @@ def main() -> None:
         paper.to_markdown(index=False),
         "",
     ]
+    flight = in_flight(RESULTS / "bciciv2b_pooled_paper")
+    if len(flight):
+        lines += [
+            "### Paper-recipe fits in flight on this machine",
+            "",
+            "From their mid-fit checkpoints when this file was written (a stage stops after "
+            "100 epochs without a better validation loss; s/epoch beside other fits on 2 "
+            "cores).",
+            "",
+            flight.to_markdown(index=False),
+            "",
+        ]
     text = "\n".join(lines)
     (RESULTS / "grid_status.md").write_text(text + "\n")
     print(text)
