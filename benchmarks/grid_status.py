@@ -346,14 +346,18 @@ def in_flight(folder: Path) -> pd.DataFrame:
     for path in sorted(folder.glob("checkpoints/*/stage*/training_checkpoint.pt")):
         state = torch.load(path, map_location="cpu", weights_only=True)
         history = json.loads(state["history"])
-        best = [r["epoch"] for r in history if r.get("valid_loss_best")]
+        # the score each stage stops and restores on: Stage 1's selection score, else
+        # the validation loss
+        score = "valid_selection" if "valid_selection" in history[0] else "valid_loss"
+        scored = [r for r in history if r.get(score) is not None]
+        best = [min(scored, key=lambda r: r[score])["epoch"]] if scored else []
         durations = [r["dur"] for r in history if "dur" in r][-20:]
         rows.append(
             {
                 "fit": path.parent.parent.name.rsplit("-", 1)[0],
                 "stage": path.parent.name,
                 "epochs run": len(history),
-                "best epoch": best[-1] if best else np.nan,
+                "best epoch": best[0] if best else np.nan,
                 "finished": bool(state["finished"]),
                 "s/epoch (last 20)": round(float(np.median(durations)), 1) if durations else np.nan,
             }
@@ -428,9 +432,10 @@ def main() -> None:
         lines += [
             "### Paper-recipe fits in flight on this machine",
             "",
-            "From their mid-fit checkpoints when this file was written (a stage stops after "
-            "100 epochs without a better validation loss; s/epoch beside other fits on 2 "
-            "cores).",
+            "From their mid-fit checkpoints when this file was written. A stage stops after "
+            "100 epochs without a better score (Stage 1: its selection score; Stage 2: the "
+            "validation loss) and restores the best epoch; s/epoch beside other fits on 2 "
+            "cores.",
             "",
             flight.to_markdown(index=False),
             "",
