@@ -416,7 +416,8 @@ def main() -> None:
         "",
         "`--budget paper` (lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs), pooled 2b, "
         "seeds 0-2, in `benchmarks/results/bciciv2b_pooled_paper/`. Too few of its fits "
-        "have finished to take their median, so the estimate is per epoch: the epochs each stage is expected to run times the time of "
+        "have finished to take their median, so the estimate is per epoch: the epochs each "
+        "stage is expected to run times the time of "
         f"one epoch ({source}). Low: each stage's best epoch comes where it came under cpu "
         "(lr 1e-3, patience 10), then 100 epochs of patience. Central: the best epoch comes "
         "later by the ratio of the learning rates (Stage 1 ×3.3, Stage 2 ×10). The matched arm "
