@@ -1,0 +1,48 @@
+"""benchmarks/grid_status.py: the fits in flight, read from their mid-fit checkpoints."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def grid_status():
+    path = ROOT / "benchmarks/grid_status.py"
+    spec = importlib.util.spec_from_file_location("grid_status", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _checkpoint(path: Path, history: list[dict], finished: bool) -> None:
+    path.parent.mkdir(parents=True)
+    torch.save({"history": json.dumps(history), "finished": finished}, path)
+
+
+def test_each_stage_reports_its_epochs_and_the_epoch_its_score_keeps(grid_status, tmp_path):
+    fit = tmp_path / "checkpoints" / "eegnet-yes-s0-0a8a398df2"
+    # Stage 1 keeps the best selection score (epoch 2), not the best loss (epoch 3)
+    stage1 = [
+        {"epoch": 1, "dur": 2.0, "valid_loss": 3.0, "valid_selection": 1.0},
+        {"epoch": 2, "dur": 4.0, "valid_loss": 2.0, "valid_selection": 0.5},
+        {"epoch": 3, "dur": 6.0, "valid_loss": 1.0, "valid_selection": 0.9},
+    ]
+    stage2 = [{"epoch": e, "dur": 1.0, "valid_loss": 1.0 / e} for e in (1, 2)]
+    stage2.append({"epoch": 3, "valid_loss": None})  # an epoch cut mid-way: no duration
+    _checkpoint(fit / "stage1" / "training_checkpoint.pt", stage1, finished=True)
+    _checkpoint(fit / "stage2" / "training_checkpoint.pt", stage2, finished=False)
+
+    table = grid_status.in_flight(tmp_path).set_index("stage")
+    assert set(table["fit"]) == {"eegnet-yes-s0"}
+    assert table.loc["stage1", "epochs run"] == 3 and table.loc["stage1", "best epoch"] == 2
+    assert table.loc["stage2", "best epoch"] == 2 and not table.loc["stage2", "finished"]
+    assert table.loc["stage1", "s/epoch (last 20)"] == 4.0
+
+
+def test_no_checkpoints_no_rows(grid_status, tmp_path):
+    assert grid_status.in_flight(tmp_path).empty
