@@ -12,11 +12,11 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ContextEstimatorMixin, seeded, warn_user
 from ._prepared import resolve_seed
 from ._stage1 import check_fitted_pretrainer, default_pretrainer, is_fitted, make_pretrainer
+from ._transfer import check_reset_parts, reinitialise_parts
 from .braindecode_data import labels_from_dataset
 from .decisions import DECISIONS, WindowDecisionMixin
 from .labels import encode_partial_labels
 from .scaling import check_scaling
-from .transfer import check_reset_parts, reinitialise_parts
 
 __all__ = ["DECISIONS", "EEGVIDClassifier", "calibrate"]
 
