@@ -1,21 +1,16 @@
 """benchmarks/eegvid_ablation_2b.py: each stage of a row checkpoints, so a cut-off row resumes."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from .conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def ablation():
-    path = ROOT / "benchmarks/eegvid_ablation_2b.py"
-    spec = importlib.util.spec_from_file_location("eegvid_ablation_2b", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("eegvid_ablation_2b")
 
 
 def _checkpoints(callbacks):

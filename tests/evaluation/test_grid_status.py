@@ -1,22 +1,17 @@
 """benchmarks/grid_status.py: the fits in flight, read from their mid-fit checkpoints."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 import torch
 
-ROOT = Path(__file__).resolve().parents[2]
+from .conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def grid_status():
-    path = ROOT / "benchmarks/grid_status.py"
-    spec = importlib.util.spec_from_file_location("grid_status", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("grid_status")
 
 
 def _checkpoint(path: Path, history: list[dict], finished: bool) -> None:

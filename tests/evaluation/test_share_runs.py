@@ -1,22 +1,16 @@
 """benchmarks/share_runs.py: runs two grids hold are copied once, not fitted twice."""
 
-import importlib.util
-from pathlib import Path
-
 import pandas as pd
 import pytest
 
 from skeegvid.evaluation.results import _append, _done_keys, _read_results
 
-ROOT = Path(__file__).resolve().parents[2]
+from .conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def share_runs():
-    spec = importlib.util.spec_from_file_location("share_runs", ROOT / "benchmarks/share_runs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.share_runs
+    return load_benchmark("share_runs").share_runs
 
 
 def _run(**changes) -> pd.DataFrame:
