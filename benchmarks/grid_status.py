@@ -350,14 +350,14 @@ def in_flight(folder: Path) -> pd.DataFrame:
         # the validation loss
         score = "valid_selection" if "valid_selection" in history[0] else "valid_loss"
         scored = [r for r in history if r.get(score) is not None]
-        best = [min(scored, key=lambda r: r[score])["epoch"]] if scored else []
+        best = min(scored, key=lambda r: r[score])["epoch"] if scored else np.nan
         durations = [r["dur"] for r in history if "dur" in r][-20:]
         rows.append(
             {
                 "fit": path.parent.parent.name.rsplit("-", 1)[0],
                 "stage": path.parent.name,
                 "epochs run": len(history),
-                "best epoch": best[0] if best else np.nan,
+                "best epoch": best,
                 "finished": bool(state["finished"]),
                 "s/epoch (last 20)": round(float(np.median(durations)), 1) if durations else np.nan,
             }
