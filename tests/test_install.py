@@ -40,7 +40,7 @@ DISTRIBUTION = {
 #: module beside the tests (``tests/_data.py``, ``tests/_recorders.py``, ...), found
 #: on disk so that a new helper is not mistaken for a missing distribution.
 _FIRST_PARTY = {"skeegvid", "__future__", "conftest"} | {
-    helper.stem for helper in (ROOT / "tests").glob("_*.py")
+    helper.stem for helper in (ROOT / "tests").rglob("_*.py")
 }
 #: Imports of the tests that the README's test command need not install: each
 #: test that uses one skips, or checks the error, when it is missing.
