@@ -3,11 +3,15 @@
 :func:`execute` keeps up to ``executor.capacity`` fits running. A
 compute-matched run starts once its paired Stage 1 run's epochs are known:
 from this call's result (in memory) or from a row already in the results
-file. Each finished fit's rows are appended at once (only here: workers
-write nothing but their checkpoints), its checkpoint is then deleted, and the
-progress bar counts it. A failed fit (an exception, or a worker that died)
-is logged to ``errors.log`` and the rest goes on; the next call runs it again
-(from its checkpoint).
+file. Where the matched arm keeps the plain arm's patience (budget
+``paper``) and the plain run stopped on that patience within the matched
+run's cap, the matched fit would repeat the plain fit epoch for epoch (same
+seed, data, rates and stopping rule): its rows are the plain run's, written
+without a second fit (:func:`_equal_to_plain`). Each finished fit's rows are
+appended at once (only here: workers write nothing but their checkpoints),
+its checkpoint is then deleted, and the progress bar counts it. A failed fit
+(an exception, or a worker that died) is logged to ``errors.log`` and the
+rest goes on; the next call runs it again (from its checkpoint).
 """
 
 from __future__ import annotations
@@ -136,6 +140,10 @@ class Grid:
         objective = FULL if FULL in self.objectives else self.objectives[0]
         return run.paired_tlp(fmt_lambda(self.lambdas[0]), self.predictors[0], objective)
 
+    def plain_pair(self, run: Run) -> Run:
+        """The plain run of a compute-matched run (same model, seed, fold and labels)."""
+        return run._replace(arm=Arm.PLAIN)
+
     def caps(self, run: Run, tlp_epochs: int | None) -> dict:
         """``max_epochs`` and ``patience`` of a run (a matched run: from its pair's epochs)."""
         if run.arm is not Arm.MATCHED:
@@ -157,6 +165,35 @@ def _tlp_epochs(frame: pd.DataFrame) -> dict:
         key: int(s1) + int(s2)
         for key, s1, s2 in zip(_keys(rows), rows["stage1_epochs"], rows["stage2_epochs"])
     }
+
+
+def _plain_rows(frame: pd.DataFrame) -> dict:
+    """The rows of every plain run in the file, by run key."""
+    rows = frame[frame["pretrain"] == Arm.PLAIN.value]
+    if rows.empty:
+        return {}
+    keys = pd.Series(_keys(rows), index=rows.index)
+    return {key: rows.loc[keys[keys == key].index] for key in dict.fromkeys(keys)}
+
+
+def _equal_to_plain(grid: Grid, caps: dict, plain: pd.DataFrame) -> bool:
+    """Whether a compute-matched fit under ``caps`` would repeat its plain run's fit.
+
+    It does where it keeps the plain arm's patience and the plain run stopped on
+    that patience (not on its own cap) by the matched run's cap: both fits then
+    train the same network from the same seed on the same data, epoch for
+    epoch, and stop at the same epoch with the same best weights.
+    """
+    if not BUDGETS[grid.budget]["matched_patience"] or caps["patience"] != grid.patience:
+        return False
+    first = plain.iloc[0]
+    epochs, stopped = first["stage2_epochs"], first["early_stopped"]
+    return bool(
+        not pd.isna(epochs)
+        and stopped in (True, "True")  # as the file reads it, or as this call wrote it
+        and int(epochs) <= int(caps["max_epochs"])
+        and first["patience"] == grid.patience
+    )
 
 
 def _rows(grid: Grid, run: Run, caps: dict, rows: pd.DataFrame, prov: dict) -> pd.DataFrame:
@@ -207,22 +244,34 @@ class _State:
         self.queue = list(todo)
         self.inflight: dict = {}  # future -> (run, caps, label, start)
         self.epochs = _tlp_epochs(frame)  # Stage 1 run key -> its two stages' epochs
+        self.plain = _plain_rows(frame)  # plain run key -> its rows
         self.failed: set = set()
         self.not_started = 0
         self.numbered = 0  # runs given a number in the log so far
         self.done, self.total = 0, len(todo)  # fits written; fits this call will run
         self.grid = grid
 
-    def start(self, run: Run) -> str | dict:
-        """``"wait"``, ``"skip"`` or the run's caps (it may start)."""
+    def pending(self, run: Run) -> bool:
+        """Whether ``run`` is still queued or running in this call."""
+        return run in self.queue or run in [v[0] for v in self.inflight.values()]
+
+    def start(self, run: Run) -> str | dict | pd.DataFrame:
+        """``"wait"``, ``"skip"``, the run's caps (it may start) or the plain rows it equals."""
         if run.arm is not Arm.MATCHED:
             return self.grid.caps(run, None)
         pair = self.grid.paired(run)
         epochs = self.epochs.get(self.grid.key(pair))
-        if epochs is not None:
-            return self.grid.caps(run, epochs)
-        pending = [r for r in self.queue if r != run] + [v[0] for v in self.inflight.values()]
-        return "wait" if pair in pending else "skip"
+        if epochs is None:
+            return "wait" if self.pending(pair) else "skip"
+        caps = self.grid.caps(run, epochs)
+        if not BUDGETS[self.grid.budget]["matched_patience"]:
+            return caps
+        plain = self.grid.plain_pair(run)
+        rows = self.plain.get(self.grid.key(plain))
+        if rows is None:
+            # wait for the plain run if this call runs it: it may make this fit needless
+            return "wait" if self.pending(plain) else caps
+        return rows if _equal_to_plain(self.grid, caps, rows) else caps
 
 
 def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
@@ -317,12 +366,15 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
     while i < len(state.queue) and len(state.inflight) < executor.capacity:
         run = state.queue[i]
         caps = state.start(run)
-        if caps == "wait":
+        if isinstance(caps, str) and caps == "wait":
             i += 1
             continue
         state.queue.pop(i)
         state.numbered += 1
         label = f"[{state.numbered}/{n_todo}] {grid.protocol} {run.label()}"
+        if isinstance(caps, pd.DataFrame):
+            _write_equal_to_plain(state, run, label, caps, bar)
+            continue
         if caps == "skip":
             grid.log(f"{label}: skipped, its paired Stage 1 run is not in {grid.csv} yet.")
             _drop(state, bar)
@@ -387,6 +439,8 @@ def _collect(state: _State, future, bar) -> None:
     if run.arm is Arm.TLP:
         first = rows.iloc[0]
         state.epochs[grid.key(run)] = int(first["stage1_epochs"]) + int(first["stage2_epochs"])
+    elif run.arm is Arm.PLAIN:
+        state.plain[grid.key(run)] = rows
     state.done += 1
     state.durations.append(time.perf_counter() - start)
     if not _append(grid.csv, rows):
@@ -396,4 +450,24 @@ def _collect(state: _State, future, bar) -> None:
         prefix = f"{label}\n" if state.parallel else ""
         grid.log(prefix + _summary(rows, time.perf_counter() - start) + _eta(state))
     shutil.rmtree(grid.checkpoint_dir(run), ignore_errors=True)
+    bar.update(1)
+
+
+def _write_equal_to_plain(state: _State, run: Run, label: str, plain: pd.DataFrame, bar) -> None:
+    """Write a compute-matched run's rows as its plain run's (see :func:`_equal_to_plain`)."""
+    grid = state.grid
+    caps = grid.caps(run, state.epochs[grid.key(grid.paired(run))])
+    rows = plain.assign(pretrain=Arm.MATCHED.value, **caps)
+    # the plain run's fit time is what this fit would have cost: the arm's compute stays true
+    rows["early_stopped"] = [bool(e < caps["max_epochs"]) for e in rows["stage2_epochs"]]
+    first = rows.iloc[0]
+    grid.log(
+        f"{label} ({caps['max_epochs']} epochs): the plain run stopped on the same patience "
+        f"at epoch {int(first['stage2_epochs'])}, within this cap, so this fit would repeat it "
+        "epoch for epoch: its rows, without a second fit"
+    )
+    state.done += 1
+    if not _append(grid.csv, rows):
+        grid.log(f"    {grid.csv} already holds {label}: not appended")
+    shutil.rmtree(grid.checkpoint_dir(run), ignore_errors=True)  # an earlier, cut-off fit
     bar.update(1)

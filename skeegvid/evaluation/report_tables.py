@@ -386,6 +386,8 @@ def training_section(frame: pd.DataFrame) -> list[str]:
         "arms' only one) ended on its early stopping before its epoch cap, of the runs that "
         "record it (`–`: not recorded). The compute-matched arm's cap is its Stage 1 run's "
         "epochs of both stages: where it says so, the plain network's own early stop came "
-        "first (under `quick` and `cpu` that arm has no early stopping).",
+        "first (under `quick` and `cpu` that arm has no early stopping). Under `paper` it "
+        "keeps the plain arm's patience, so such a run repeats its plain run epoch for epoch: "
+        "the benchmark writes the plain run's rows for it instead of fitting it a second time.",
         "",
     ]

@@ -1,0 +1,113 @@
+"""Budget ``paper``: a compute-matched fit that would repeat its plain fit is not run twice.
+
+The matched arm keeps the plain arm's patience there, so where the plain run
+stops on its patience within the matched run's cap, both fits train the same
+network from the same seed, epoch for epoch: the driver writes the plain
+run's rows for the matched arm. The check that the shortcut is exact: the
+same grid with the shortcut switched off fits the matched run and gets the
+same rows.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from skeegvid.evaluation import driver
+from skeegvid.evaluation.runner import run_benchmark
+
+from .test_runner import _tiny_dataset
+
+#: budget paper, with caps small enough for a test; one torch thread (bit-identical fits)
+GRID = dict(models="eegnet", pretrain="all", seeds="0", budget="paper", patience=2, threads=1)
+SAME = [
+    "subject",
+    "window_accuracy",
+    "trial_accuracy",
+    "stage2_epochs",
+    "stage2_best_epoch",
+    "early_stopped",
+]
+
+
+def _arm(frame: pd.DataFrame, arm: str) -> pd.DataFrame:
+    rows = frame[frame["pretrain"] == arm].sort_values("subject", ignore_index=True)
+    return rows[SAME]
+
+
+@pytest.fixture(scope="module")
+def fitted_twice(tmp_path_factory):
+    """The grid with the matched fit really run (the shortcut off)."""
+    out = tmp_path_factory.mktemp("forced")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(driver, "_equal_to_plain", lambda *args: False)
+        return run_benchmark(
+            _tiny_dataset(sfreq=100.0), "pooled", out=out, verbose=False, max_epochs=40, **GRID
+        )
+
+
+def test_the_matched_rows_are_the_plain_rows_and_a_real_fit_gives_them_too(
+    tmp_path, fitted_twice, capsys
+):
+    frame = run_benchmark(
+        _tiny_dataset(sfreq=100.0), "pooled", out=tmp_path, verbose=True, max_epochs=40, **GRID
+    )
+    plain, matched = _arm(frame, "no"), _arm(frame, "matched")
+    assert plain["early_stopped"].all()  # the plain run stopped on its patience
+    pd.testing.assert_frame_equal(matched, plain)
+    pd.testing.assert_frame_equal(matched, _arm(fitted_twice, "matched"))  # the shortcut is exact
+
+    first = frame[(frame["pretrain"] == "matched") & (frame["subject"] == "all")].iloc[0]
+    tlp = frame[(frame["pretrain"] == "yes") & (frame["subject"] == "all")].iloc[0]
+    assert first["max_epochs"] == tlp["stage1_epochs"] + tlp["stage2_epochs"]  # its own cap
+    assert first["fit_time"] == plain_fit_time(frame)  # what the fit would have cost
+    assert "without a second fit" in capsys.readouterr().err
+    assert not (tmp_path / "checkpoints").exists() or not any((tmp_path / "checkpoints").iterdir())
+
+
+def plain_fit_time(frame: pd.DataFrame) -> float:
+    return frame[(frame["pretrain"] == "no") & (frame["subject"] == "all")].iloc[0]["fit_time"]
+
+
+def test_a_plain_run_that_hit_its_cap_leaves_the_matched_run_to_fit(tmp_path, capsys):
+    # max_epochs 3: the plain run stops on its cap, the matched one may train longer
+    frame = run_benchmark(
+        _tiny_dataset(sfreq=100.0), "pooled", out=tmp_path, verbose=True, max_epochs=3, **GRID
+    )
+    assert not _arm(frame, "no")["early_stopped"].any()
+    log = capsys.readouterr().err
+    assert "pretrain=matched seed=0 (6 epochs) ..." in log
+    assert "without a second fit" not in log
+    matched = frame[(frame["pretrain"] == "matched") & (frame["subject"] == "all")].iloc[0]
+    assert matched["max_epochs"] > 3
+
+
+@pytest.mark.parametrize(
+    "budget, patience, row, equal",
+    [
+        ("paper", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 2}, True),
+        ("paper", 2, {"stage2_epochs": 8, "early_stopped": "True", "patience": 2.0}, True),
+        ("paper", 2, {"stage2_epochs": 10, "early_stopped": True, "patience": 2}, True),
+        ("paper", 2, {"stage2_epochs": 11, "early_stopped": True, "patience": 2}, False),
+        ("paper", 2, {"stage2_epochs": 8, "early_stopped": False, "patience": 2}, False),
+        ("paper", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 5}, False),
+        ("cpu", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 2}, False),
+    ],
+)
+def test_the_rule(budget, patience, row, equal):
+    grid = driver.Grid(
+        protocol="pooled",
+        budget=budget,
+        models=["eegnet"],
+        seeds=[0],
+        lambdas=[0.1],
+        predictors=["rope"],
+        objectives=["full"],
+        stage1_data=["train"],
+        fractions=[1.0],
+        max_epochs=100,
+        patience=patience,
+        device="cpu",
+    )
+    caps = {"max_epochs": 10, "patience": patience}
+    assert driver._equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
