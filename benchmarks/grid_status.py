@@ -256,8 +256,10 @@ def expected_epochs(frames, model: str, scenario: str) -> dict[str, float]:
     ``"low"``: the best epoch comes where it came under cpu, then patience
     100 runs. ``"central"``: the best epoch comes later by the ratio of the
     learning rates (Stage 1 x3.3, Stage 2 x10), then patience 100. Capped at
-    10,000. The matched arm runs the TLP run's two stages' epochs or stops
-    on its own patience, like the plain arm, whichever comes first.
+    10,000. The matched arm would stop on its own patience like the plain
+    arm, or at the TLP run's two stages' epochs: where the plain arm stops
+    first, the benchmark writes the plain run's rows for it and it costs
+    nothing; otherwise it runs those epochs.
     """
     rows = _pooled_cpu(frames, model)
 
@@ -268,7 +270,8 @@ def expected_epochs(frames, model: str, scenario: str) -> dict[str, float]:
 
     plain = stage("no", "stage2_best_epoch", 1)
     s1, s2 = stage("yes", "stage1_best_epoch", 0), stage("yes", "stage2_best_epoch", 1)
-    return {"plain": plain, "tlp_s1": s1, "tlp_s2": s2, "matched": min(plain, s1 + s2)}
+    matched = 0.0 if plain <= s1 + s2 else s1 + s2
+    return {"plain": plain, "tlp_s1": s1, "tlp_s2": s2, "matched": matched}
 
 
 def paper_estimate(frames, measured: bool = False) -> pd.DataFrame:
@@ -421,7 +424,9 @@ def main() -> None:
         f"one epoch ({source}). Low: each stage's best epoch comes where it came under cpu "
         "(lr 1e-3, patience 10), then 100 epochs of patience. Central: the best epoch comes "
         "later by the ratio of the learning rates (Stage 1 ×3.3, Stage 2 ×10). The matched arm "
-        "stops on its own patience like the plain arm, or at the TLP run's two stages' epochs. "
+        "costs nothing where the plain arm stops on its own patience before the TLP run's two "
+        "stages' epochs (the benchmark then writes the plain run's rows for it), and those "
+        "epochs otherwise. "
         f"With `--n-jobs 2` on two cores the wall time is about half: {low / 2:.0f} to "
         f"{central / 2:.0f} h.{measured}",
         "",
