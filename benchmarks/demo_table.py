@@ -45,16 +45,25 @@ def readme_block(readme: Path = README) -> str:
 
 
 def main(argv=None) -> int:
-    """Copy a run's results (``--results``), then write or check the README."""
+    """Copy a run's results (``--results``), then write or check the README.
+
+    With ``--check``, ``--results`` is compared with the README, not copied: a
+    check changes no file.
+    """
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--results", type=Path, help="a demo results.json to commit first")
+    parser.add_argument(
+        "--results", type=Path, help="a demo results.json to commit first (--check: to compare)"
+    )
     parser.add_argument("--write", action="store_true", help="rewrite the README's table")
     parser.add_argument("--check", action="store_true", help="exit 1 if the README is stale")
     args = parser.parse_args(argv)
-    if args.results is not None:
+    source = RESULTS
+    if args.results is not None and args.check and not args.write:
+        source = args.results
+    elif args.results is not None:
         shutil.copyfile(args.results, RESULTS)
         print(f"Copied {args.results} to {RESULTS.relative_to(ROOT)}")
-    table = rendered()
+    table = rendered(source)
     if args.write:
         text = README.read_text(encoding="utf-8")
         readme_block()  # fails clearly without the markers
@@ -62,10 +71,10 @@ def main(argv=None) -> int:
         print(f"Wrote the demo table into {README.relative_to(ROOT)}")
     elif args.check:
         if readme_block() != table:
-            print("README's demo table differs from benchmarks/results/demo.json:", file=sys.stderr)
+            print(f"README's demo table differs from {source}:", file=sys.stderr)
             print(table, file=sys.stderr)
             return 1
-        print("README's demo table matches benchmarks/results/demo.json")
+        print(f"README's demo table matches {source}")
     else:
         print(table)
     return 0

@@ -64,6 +64,18 @@ def test_readme_demo_table_is_the_committed_run():
     assert script.main(["--check"]) == 0
 
 
+def test_checking_another_run_compares_it_and_changes_no_file(tmp_path):
+    script = _demo_table_script()
+    other = json.loads(DEMO_RESULTS.read_text())
+    other["models"][next(iter(other["models"]))]["top1_window"] = 0.5
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(other))
+    before = DEMO_RESULTS.read_bytes()
+    assert script.main(["--results", str(path), "--check"]) == 1  # not the README's run
+    assert DEMO_RESULTS.read_bytes() == before
+    assert script.main(["--results", str(DEMO_RESULTS), "--check"]) == 0
+
+
 def test_committed_demo_run_is_the_default_demo():
     from dataclasses import asdict
 
