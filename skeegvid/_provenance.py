@@ -49,14 +49,30 @@ def package_versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str | No
     return out
 
 
+def _cpu_model() -> str | None:
+    """The CPU's model name from ``/proc/cpuinfo`` (Linux), else ``None``."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return None
+
+
 def machine_info() -> dict:
-    """Return the host, platform, CPU count and, if torch is imported, its device.
+    """Return the host, platform, CPU and, if torch is imported, its device.
 
     Returns
     -------
     dict
-        ``host``, ``platform``, ``python``, ``cpu_count``, ``processor`` and,
-        when torch is installed, ``cuda`` (the first GPU's name or ``None``).
+        ``host``, ``platform``, ``python``, ``cpu_count``, ``processor``,
+        ``cpu`` (the CPU model, where the system tells it) and, when torch is
+        installed, ``cpu_capability`` (the vector instructions torch's CPU
+        kernels use, e.g. ``"AVX2"``) and ``cuda`` (the first GPU's name or
+        ``None``). A 1-thread run repeats bit for bit on the same kind of CPU;
+        another CPU may round differently, so these say where a result came from.
     """
     info = {
         "host": platform.node(),
@@ -64,10 +80,12 @@ def machine_info() -> dict:
         "python": platform.python_version(),
         "cpu_count": os.cpu_count(),
         "processor": platform.processor() or platform.machine(),
+        "cpu": _cpu_model(),
     }
     try:
         import torch
 
+        info["cpu_capability"] = torch.backends.cpu.get_cpu_capability()
         info["cuda"] = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
     except Exception:  # pragma: no cover - torch always installed here
         pass
