@@ -82,6 +82,10 @@ OPTION_SETS: dict[str, dict] = {
     "lambda0": {"stage1": {"lambda_cls": 0.0}},
     # (its plain arm is paper_lr's: run it with --arms yes)
     "paper_lr_reset": {"stage1": {"lr": 3e-4}, "stage2": {"lr": 1e-4, "reset_parts": ["intent"]}},
+    # no keep term in Stage 2: after Stage 1 the raw latents' scale has grown (the
+    # latent MSE 0.08 -> 16 by the kept epoch, their nMSE ~1), so 0.03 * L_keep
+    # outweighs the CE (its plain arm has no keep term: run it with --arms yes)
+    "keep0": {"stage2": {"lambda_keep": 0.0}},
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
@@ -94,10 +98,10 @@ OPTION_SETS: dict[str, dict] = {
 }
 STAGE1_KEYS = ["valid_loss", "valid_selection", "train_cls", "valid_cls", "valid_aux_acc",
                "valid_latent_nmse"]  # fmt: skip
-STAGE2_KEYS = ["train_ce", "valid_ce", "train_acc", "valid_acc"]
+STAGE2_KEYS = ["train_ce", "valid_ce", "train_acc", "valid_acc", "train_keep"]
 STAGE2_OPTIONS = ("stage2", "stage2_criterion", "module_kwargs", "augment")
 #: Stage 2 parameters that act on the pretrained parts only (no effect without Stage 1).
-TLP_ONLY_PARAMS = ("pretrained_lr_scale", "reset_parts")
+TLP_ONLY_PARAMS = ("pretrained_lr_scale", "reset_parts", "lambda_keep")
 
 
 def changes_plain(name: str) -> bool:
