@@ -82,8 +82,10 @@ def test_committed_demo_run_is_the_default_demo():
     from skeegvid.demo import DemoConfig
 
     results = json.loads(DEMO_RESULTS.read_text())
-    config = {k: v for k, v in results["config"].items() if k != "out"}
-    default = {k: v for k, v in asdict(DemoConfig()).items() if k != "out"}
+    # where it wrote and how much it printed (-q) do not change a number
+    shown = {"out", "verbose"}
+    config = {k: v for k, v in results["config"].items() if k not in shown}
+    default = {k: v for k, v in asdict(DemoConfig()).items() if k not in shown}
     assert config == default, "demo.json was not measured at the demo's defaults"
     assert results["provenance"]["threads"] == 1
     assert {"skeegvid", "torch", "braindecode", "skorch"} <= set(results["provenance"]["versions"])
