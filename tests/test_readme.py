@@ -100,9 +100,15 @@ def _asked_for_slow(config) -> bool:
 def test_demo_reproduces_the_committed_numbers(tmp_path, request):
     if not _asked_for_slow(request.config):
         pytest.skip("reruns the whole demo (about 3 min of CPU): run with -m slow")
+    from skeegvid._provenance import machine_info
     from skeegvid.demo import DemoConfig, run_demo
 
     committed = json.loads(DEMO_RESULTS.read_text())
+    theirs, ours = committed["provenance"]["machine"], machine_info()
+    cpu = [(m.get("cpu"), m.get("cpu_capability")) for m in (theirs, ours)]
+    if cpu[0] != cpu[1]:
+        # 1 thread repeats bit for bit on one kind of CPU only (the README says how far not)
+        pytest.skip(f"demo.json was measured on {cpu[0]}, this machine is {cpu[1]}")
     config = {**committed["config"], "out": str(tmp_path), "verbose": 0}
     results = run_demo(DemoConfig(**config))
     for name, metrics in committed["models"].items():
