@@ -86,6 +86,9 @@ OPTION_SETS: dict[str, dict] = {
     # latent MSE 0.08 -> 16 by the kept epoch, their nMSE ~1), so 0.03 * L_keep
     # outweighs the CE (its plain arm has no keep term: run it with --arms yes)
     "keep0": {"stage2": {"lambda_keep": 0.0}},
+    # the EMA targets layer-normalised (as I-JEPA does): the latents' scale cannot drift,
+    # and Stage 2's keep term compares normalised latents too (Stage 1 only: --arms yes)
+    "target_norm": {"stage1": {"target_norm": "layer"}},
     # discriminative fine-tuning: the Stage 1 stack at a tenth of Stage 2's rate
     "finetune_lr": {"stage2": {"pretrained_lr_scale": 0.1}},
     "augment": {
