@@ -170,10 +170,10 @@ def _tlp_epochs(frame: pd.DataFrame) -> dict:
 def _plain_rows(frame: pd.DataFrame) -> dict:
     """The rows of every plain run in the file, by run key."""
     rows = frame[frame["pretrain"] == Arm.PLAIN.value]
-    if rows.empty:
-        return {}
-    keys = pd.Series(_keys(rows), index=rows.index)
-    return {key: rows.loc[keys[keys == key].index] for key in dict.fromkeys(keys)}
+    where: dict = {}
+    for index, key in zip(rows.index, _keys(rows)):
+        where.setdefault(key, []).append(index)
+    return {key: rows.loc[indices] for key, indices in where.items()}
 
 
 def _equal_to_plain(grid: Grid, caps: dict, plain: pd.DataFrame) -> bool:

@@ -111,3 +111,12 @@ def test_the_rule(budget, patience, row, equal):
     )
     caps = {"max_epochs": 10, "patience": patience}
     assert driver._equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
+
+
+def test_a_plain_run_from_an_earlier_call_counts_too(tmp_path, fitted_twice, capsys):
+    data = _tiny_dataset(sfreq=100.0)
+    kw = dict(out=tmp_path, max_epochs=40, **GRID)
+    run_benchmark(data, "pooled", verbose=False, **{**kw, "pretrain": "no"})
+    frame = run_benchmark(data, "pooled", verbose=True, **kw)  # plain is in the file now
+    assert "without a second fit" in capsys.readouterr().err
+    pd.testing.assert_frame_equal(_arm(frame, "matched"), _arm(fitted_twice, "matched"))
