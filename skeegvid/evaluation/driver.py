@@ -3,11 +3,9 @@
 :func:`execute` keeps up to ``executor.capacity`` fits running. A
 compute-matched run starts once its paired Stage 1 run's epochs are known:
 from this call's result (in memory) or from a row already in the results
-file. Where the matched arm keeps the plain arm's patience (budget
-``paper``) and the plain run stopped on that patience within the matched
-run's cap, the matched fit would repeat the plain fit epoch for epoch (same
-seed, data, rates and stopping rule): its rows are the plain run's, written
-without a second fit (:func:`_equal_to_plain`). Each finished fit's rows are
+file. Under budget ``paper`` a matched run that would repeat its plain run
+(:func:`~skeegvid.evaluation.matched.equal_to_plain`) is written from the
+plain run's rows, without a second fit. Each finished fit's rows are
 appended at once (only here: workers write nothing but their checkpoints),
 its checkpoint is then deleted, and the progress bar counts it. A failed fit
 (an exception, or a worker that died) is logged to ``errors.log`` and the
@@ -33,6 +31,7 @@ import pandas as pd
 
 from .execution import FitTask, fit_run
 from .grid import BUDGETS, Arm, Run
+from .matched import equal_to_plain, plain_rows
 from .results import (
     FULL,
     _append,
@@ -167,35 +166,6 @@ def _tlp_epochs(frame: pd.DataFrame) -> dict:
     }
 
 
-def _plain_rows(frame: pd.DataFrame) -> dict:
-    """The rows of every plain run in the file, by run key."""
-    rows = frame[frame["pretrain"] == Arm.PLAIN.value]
-    where: dict = {}
-    for index, key in zip(rows.index, _keys(rows)):
-        where.setdefault(key, []).append(index)
-    return {key: rows.loc[indices] for key, indices in where.items()}
-
-
-def _equal_to_plain(grid: Grid, caps: dict, plain: pd.DataFrame) -> bool:
-    """Whether a compute-matched fit under ``caps`` would repeat its plain run's fit.
-
-    It does where it keeps the plain arm's patience and the plain run stopped on
-    that patience (not on its own cap) by the matched run's cap: both fits then
-    train the same network from the same seed on the same data, epoch for
-    epoch, and stop at the same epoch with the same best weights.
-    """
-    if not BUDGETS[grid.budget]["matched_patience"] or caps["patience"] != grid.patience:
-        return False
-    first = plain.iloc[0]
-    epochs, stopped = first["stage2_epochs"], first["early_stopped"]
-    return bool(
-        not pd.isna(epochs)
-        and stopped in (True, "True")  # as the file reads it, or as this call wrote it
-        and int(epochs) <= int(caps["max_epochs"])
-        and first["patience"] == grid.patience
-    )
-
-
 def _rows(grid: Grid, run: Run, caps: dict, rows: pd.DataFrame, prov: dict) -> pd.DataFrame:
     """A fit's protocol rows with the runner's columns."""
     epochs = rows["stage2_epochs"]
@@ -244,7 +214,7 @@ class _State:
         self.queue = list(todo)
         self.inflight: dict = {}  # future -> (run, caps, label, start)
         self.epochs = _tlp_epochs(frame)  # Stage 1 run key -> its two stages' epochs
-        self.plain = _plain_rows(frame)  # plain run key -> its rows
+        self.plain = plain_rows(frame)  # plain run key -> its rows
         self.failed: set = set()
         self.not_started = 0
         self.numbered = 0  # runs given a number in the log so far
@@ -271,7 +241,7 @@ class _State:
         if rows is None:
             # wait for the plain run if this call runs it: it may make this fit needless
             return "wait" if self.pending(plain) else caps
-        return rows if _equal_to_plain(self.grid, caps, rows) else caps
+        return rows if equal_to_plain(self.grid, caps, rows) else caps
 
 
 def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
@@ -454,7 +424,7 @@ def _collect(state: _State, future, bar) -> None:
 
 
 def _write_equal_to_plain(state: _State, run: Run, label: str, plain: pd.DataFrame, bar) -> None:
-    """Write a compute-matched run's rows as its plain run's (see :func:`_equal_to_plain`)."""
+    """Write a compute-matched run's rows as its plain run's (see :func:`equal_to_plain`)."""
     grid = state.grid
     caps = grid.caps(run, state.epochs[grid.key(grid.paired(run))])
     rows = plain.assign(pretrain=Arm.MATCHED.value, **caps)

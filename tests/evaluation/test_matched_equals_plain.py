@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from skeegvid.evaluation import driver
+from skeegvid.evaluation.matched import equal_to_plain
 from skeegvid.evaluation.runner import run_benchmark
 
 from .test_runner import _tiny_dataset
@@ -40,7 +41,7 @@ def fitted_twice(tmp_path_factory):
     """The grid with the matched fit really run (the shortcut off)."""
     out = tmp_path_factory.mktemp("forced")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(driver, "_equal_to_plain", lambda *args: False)
+        mp.setattr(driver, "equal_to_plain", lambda *args: False)
         return run_benchmark(
             _tiny_dataset(sfreq=100.0), "pooled", out=out, verbose=False, max_epochs=40, **GRID
         )
@@ -110,7 +111,7 @@ def test_the_rule(budget, patience, row, equal):
         device="cpu",
     )
     caps = {"max_epochs": 10, "patience": patience}
-    assert driver._equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
+    assert equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
 
 
 def test_a_plain_run_from_an_earlier_call_counts_too(tmp_path, fitted_twice, capsys):
