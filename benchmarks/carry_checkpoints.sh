@@ -2,7 +2,9 @@
 # Carry a grid's mid-fit checkpoints to the next machine through git.
 #
 #   bash benchmarks/carry_checkpoints.sh benchmarks/results/bciciv2b_pooled_paper [...]
-#   git commit -m "In-flight checkpoints of the paper grid"
+#   git commit -m "In-flight checkpoints of the paper grid"   # in a scratch clone or branch
+#
+# Not on main: the project's repository keeps results as text, never model files.
 #
 # A fit's checkpoints live in OUT/checkpoints/, which .gitignore keeps out of
 # the repository: on a machine that keeps its disk, the next invocation resumes

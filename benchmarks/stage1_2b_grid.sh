@@ -63,8 +63,8 @@ paper)
     # the paper's recipe (issue 33): lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs, no
     # learning-rate schedule; the compute-matched arm keeps patience 100 (column early_stopped)
     # seed by seed, so that a queue stopped early has whole pairs (plain, TLP, matched).
-    # Its fits outlast a session: where the next one starts from a fresh clone, carry
-    # them with `bash benchmarks/carry_checkpoints.sh benchmarks/results/bciciv2b_pooled_paper`
+    # Its fits outlast a session: where the next one starts from a fresh clone, carry them
+    # into a scratch repository (never main) with benchmarks/carry_checkpoints.sh
     for seed in 0 1 2; do
         run --protocol pooled --budget paper --models eegnet,shallow --pretrain all \
             --seeds $seed --out $RESULTS/bciciv2b_pooled_paper
