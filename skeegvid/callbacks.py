@@ -248,6 +248,15 @@ class TrainingCheckpoint(Callback):
         existing checkpoint is overwritten.
     f_checkpoint : str, default="training_checkpoint.pt"
         File name inside ``dirname``.
+    save_batches : bool, default=False
+        Whether the file keeps the per-batch history entries of every epoch.
+        By default only the last epoch's are kept: those of earlier epochs
+        made the file grow by the number of batches with every epoch (a
+        4.4 MB file at epoch 189 of a pooled BCI IV-2b fit, 83 KB without
+        them), and no callback reads them after their epoch. A resumed fit
+        then has ``batches`` empty for the epochs restored (their
+        ``train_batch_count`` and epoch-level scores are kept); its weights
+        and predictions are the same either way.
 
     Attributes
     ----------
@@ -279,11 +288,13 @@ class TrainingCheckpoint(Callback):
         every: int = 1,
         resume: bool = True,
         f_checkpoint: str = "training_checkpoint.pt",
+        save_batches: bool = False,
     ):
         self.dirname = dirname
         self.every = every
         self.resume = resume
         self.f_checkpoint = f_checkpoint
+        self.save_batches = save_batches
 
     @property
     def path(self) -> Path:
@@ -310,6 +321,12 @@ class TrainingCheckpoint(Callback):
             states[name] = state
         return states
 
+    def _history_rows(self, net) -> list:
+        rows = list(net.history)
+        if self.save_batches:
+            return rows
+        return [{**row, "batches": []} for row in rows[:-1]] + rows[-1:]
+
     def _save(self, net, finished: bool) -> None:
         cuda = (
             torch.cuda.get_rng_state_all()
@@ -324,7 +341,7 @@ class TrainingCheckpoint(Callback):
             "finished": finished,
             "module": net.module_.state_dict(),
             "optimizer": net.optimizer_.state_dict(),
-            "history": json.dumps(list(net.history), default=_json_default),
+            "history": json.dumps(self._history_rows(net), default=_json_default),
             "callbacks": self._callback_states(net),
             "rng": {
                 "torch": torch.get_rng_state(),

@@ -78,8 +78,12 @@ def main(cfg) -> None:
             time.sleep(faults["stall"][1])
         if not restarted and a >= restart[0]:
             restarted = True
+            # let the consumer receive what was sent before the outlet goes: the
+            # fault is the down time's samples, not a race with the send queue
+            linger = min(0.5, restart[1])
+            time.sleep(linger)
             del outlet
-            time.sleep(restart[1])
+            time.sleep(restart[1] - linger)
             outlet = _outlet(cfg)
             outlet.wait_for_consumers(60)  # the decoder's inlet recovers by source id
         stamps = t0 + np.arange(a, a + s) / sfreq
