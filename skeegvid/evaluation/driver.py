@@ -386,8 +386,10 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
             checkpoint_dir=None if run.arm is Arm.ANCHOR else str(folder),
             subjects=grid.subjects,
         )
+        # the clock starts before submit: the serial executor fits inside it
+        start = time.perf_counter()
         future = executor.submit(fit_run, task, handle)
-        state.inflight[future] = (run, caps, label, time.perf_counter())
+        state.inflight[future] = (run, caps, label, start)
 
 
 def _collect(state: _State, future, bar) -> None:

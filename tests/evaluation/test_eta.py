@@ -30,3 +30,19 @@ def test_the_last_fit_has_one_worker():
 
 def test_nothing_left_says_no_time():
     assert _eta(_state(2, [10.0, 20.0], total=2), now=0.0) == "; 2 of 2 fits done"
+
+
+def test_a_serial_grid_times_its_fits(tmp_path, capsys):
+    # the serial executor fits inside submit: a clock started after it read 0 s
+    # for every fit, and so "about 0 min left" however many fits were left
+    import re
+
+    from skeegvid.evaluation.runner import run_benchmark
+
+    from .test_runner import _tiny_dataset
+
+    grid = dict(models="eegnet", pretrain="no", seeds="0,1", max_epochs=2, patience=2, threads=1)
+    run_benchmark(_tiny_dataset(sfreq=100.0), "pooled", out=tmp_path, verbose=True, **grid)
+    err = capsys.readouterr().err
+    fit, total = map(float, re.search(r"fit ([\d.]+) s.*total ([\d.]+) s; 1 of 2", err).groups())
+    assert fit > 0 and total >= fit, err
