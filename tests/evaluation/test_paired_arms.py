@@ -38,8 +38,14 @@ def test_arms_of_two_folders_are_paired_per_subject(tmp_path, paired_arms):
     assert (
         paired_arms.main(
             [
-                "--arm", f"new={a}:eegvid:yes", "--arm", f"base={b}:eegvid:yes",
-                "--compare", "new-base", "--out", str(out),
+                "--arm",
+                f"new={a}:eegvid:yes",
+                "--arm",
+                f"base={b}:eegvid:yes",
+                "--compare",
+                "new-base",
+                "--out",
+                str(out),
             ]
         )  # fmt: skip
         == 0
