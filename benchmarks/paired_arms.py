@@ -67,18 +67,23 @@ def summarise(arms: dict, comparisons: list, protocol: str) -> dict:
     """Each arm's accuracy per seed, and each comparison's statistics."""
     out = {"arms": {}, "comparisons": []}
     for label, rows in arms.items():
-        by_seed = rows.groupby("seed")[["window_accuracy", "trial_accuracy"]].mean()
+        by_seed = rows.groupby("seed").agg(
+            window=("window_accuracy", "mean"),
+            trial=("trial_accuracy", "mean"),
+            subjects=("subject", "nunique"),
+        )
         out["arms"][label] = {
             "n_fits": int(len(rows)),
             "per_seed": {
-                str(s): {"window": float(r.window_accuracy), "trial": float(r.trial_accuracy)}
+                str(s): {"window": r.window, "trial": r.trial, "subjects": int(r.subjects)}
                 for s, r in by_seed.iterrows()
             },
             "window": float(rows["window_accuracy"].mean()) if len(rows) else float("nan"),
             "trial": float(rows["trial_accuracy"].mean()) if len(rows) else float("nan"),
         }
     for a, b in comparisons:
-        paired = pairs(arms[a], arms[b])
+        # the arms are chosen by hand and may be two backbones: pair on seed and subject
+        paired = pairs(arms[a].assign(model="-"), arms[b].assign(model="-"))
         stats = pair_summary(paired, protocol) if len(paired) else None
         out["comparisons"].append({"a": a, "b": b, "n_pairs": len(paired), "stats": stats})
     return out
@@ -95,12 +100,12 @@ def markdown(summary: dict, command: str, protocol: str) -> str:
         "",
         f"`{command}`",
         "",
-        "| arm | fits | window % | trial % | per seed (window / trial) |",
+        "| arm | fits | window % | trial % | per seed: window / trial (subjects) |",
         "|---|---|---|---|---|",
     ]
     for label, arm in summary["arms"].items():
         seeds = "; ".join(
-            f"s{s}: {100 * v['window']:.2f} / {100 * v['trial']:.2f}"
+            f"s{s}: {100 * v['window']:.2f} / {100 * v['trial']:.2f} ({v['subjects']} subj.)"
             for s, v in arm["per_seed"].items()
         )
         lines.append(

@@ -60,6 +60,20 @@ def test_arms_of_two_folders_are_paired_per_subject(tmp_path, paired_arms):
     assert "**held**" in out.with_suffix(".md").read_text()
 
 
+def test_two_backbones_are_paired_on_seed_and_subject(tmp_path, paired_arms):
+    rows = [
+        _row("within", model, "no", 0, s, acc + 0.01 * int(s), 0.7, budget="cpu")
+        for model, acc in (("eegvid", 0.60), ("eegnet", 0.65))
+        for s in ("1", "2", "3")
+    ]
+    folder, out = _folder(tmp_path / "both", rows), tmp_path / "cmp"
+    arms = ["--arm", f"vid={folder}:eegvid:no", "--arm", f"net={folder}:eegnet:no"]
+    paired_arms.main([*arms, "--compare", "vid-net", "--out", str(out)])
+    comp = json.loads(out.with_suffix(".json").read_text())["comparisons"][0]
+    assert comp["n_pairs"] == 3
+    assert comp["stats"]["window"]["mean"] == pytest.approx(-0.05)
+
+
 def test_a_bad_arm_is_refused(paired_arms):
     with pytest.raises(ValueError, match="LABEL=FOLDER:MODEL:PRETRAIN"):
         paired_arms.parse_arm("folder:eegvid")
