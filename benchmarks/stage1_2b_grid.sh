@@ -20,9 +20,10 @@ export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 RESULTS=benchmarks/results
 # STOP_BY=HH:MM: start no run expected to end after then (a session's end)
 # N_JOBS=2: two fits at once in worker processes
+# CHECKPOINT_DIR=DIR: the fits' checkpoints there (a folder that outlives the machine)
 run() {
     skeegvid benchmark --dataset bciciv2b --threads 1 ${N_JOBS:+--n-jobs "$N_JOBS"} \
-        ${STOP_BY:+--stop-by "$STOP_BY"} "$@"
+        ${STOP_BY:+--stop-by "$STOP_BY"} ${CHECKPOINT_DIR:+--checkpoint-dir "$CHECKPOINT_DIR"} "$@"
 }
 
 case "${1:-a}" in

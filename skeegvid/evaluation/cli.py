@@ -114,6 +114,13 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
         "system the workers share (checkpoints)",
     )
     p.add_argument(
+        "--checkpoint-dir",
+        default=None,
+        metavar="DIR",
+        help="where the fits checkpoint every epoch (default: OUT/checkpoints), e.g. a "
+        "folder that outlives this machine; each OUT gets its own subfolder there",
+    )
+    p.add_argument(
         "--param",
         action="append",
         default=[],
@@ -240,4 +247,5 @@ def _run_protocols(args: argparse.Namespace, out) -> None:
             n_jobs=getattr(args, "n_jobs", 1),
             scheduler=getattr(args, "scheduler", None),
             threads=getattr(args, "threads", 1),
+            checkpoint_dir=getattr(args, "checkpoint_dir", None),
         )

@@ -97,6 +97,7 @@ class Grid:
     grid_shape: tuple | None = None
     subjects: tuple | None = None
     out: Path = Path(".")
+    checkpoints: Path | None = None
     log: object = print
 
     @property
@@ -152,9 +153,25 @@ class Grid:
         return {"max_epochs": tlp_epochs, "patience": self.patience if keep else tlp_epochs}
 
     def checkpoint_dir(self, run: Run) -> Path:
-        """The run's checkpoint folder under ``<out>/checkpoints``."""
+        """The run's checkpoint folder (under ``<out>/checkpoints`` unless chosen)."""
         digest = hashlib.sha1("|".join(self.key(run)).encode()).hexdigest()[:10]
-        return self.out / "checkpoints" / f"{run.model}-{run.arm.value}-s{run.seed}-{digest}"
+        return self.checkpoint_root / f"{run.model}-{run.arm.value}-s{run.seed}-{digest}"
+
+    @property
+    def checkpoint_root(self) -> Path:
+        """Where this grid's fits checkpoint.
+
+        ``<out>/checkpoints`` by default. A chosen folder (e.g. a cluster's
+        persistent scratch) may serve several output folders, and a run's key
+        leaves out ``--param``: each output folder gets its own subfolder
+        there, named after the folder and a digest of its absolute path, so
+        that two grids never resume each other's fits.
+        """
+        if self.checkpoints is None:
+            return self.out / "checkpoints"
+        where = str(self.out.resolve())
+        digest = hashlib.sha1(where.encode()).hexdigest()[:8]
+        return Path(self.checkpoints) / f"{self.out.resolve().name}-{digest}"
 
 
 def _tlp_epochs(frame: pd.DataFrame) -> dict:

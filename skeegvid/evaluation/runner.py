@@ -126,6 +126,7 @@ def run_benchmark(
     n_jobs: int = 1,
     scheduler: str | None = None,
     threads: int | None = None,
+    checkpoint_dir=None,
 ) -> pd.DataFrame:
     """Run (or resume) a benchmark grid and append its rows to ``<out>/results.csv``.
 
@@ -187,6 +188,11 @@ def run_benchmark(
         Torch threads of each fit (default: with ``n_jobs > 1``, the free cores
         shared among the workers, at least one each; otherwise the process's
         setting).
+    checkpoint_dir : path-like, optional
+        Where the fits checkpoint every epoch (default ``<out>/checkpoints``),
+        e.g. a folder that outlives the machine when ``out`` does not (a
+        cluster's persistent scratch). Each output folder gets a subfolder of
+        its own there. With ``scheduler``, a file system the workers share.
 
     Returns
     -------
@@ -197,11 +203,14 @@ def run_benchmark(
     return _run(**options)
 
 
-def _run(dataset, protocol, out, verbose, n_jobs, scheduler, **options) -> pd.DataFrame:
+def _run(
+    dataset, protocol, out, verbose, n_jobs, scheduler, checkpoint_dir, **options
+) -> pd.DataFrame:
     """:func:`run_benchmark` once its arguments are bound."""
     check_choice("protocol", protocol, PROTOCOLS)
     grid = _grid(protocol, **options)
     grid.out = out = Path(out)
+    grid.checkpoints = None if checkpoint_dir is None else Path(checkpoint_dir)
     grid.log = _logger(verbose)
     with folder_lock(out):  # before the data: a second call on the folder stops at once
         data, grid.name, grid.sfreq, grid.grid_shape = _resolve_dataset(
