@@ -11,6 +11,7 @@ prints it.
 
     python benchmarks/grid_status.py
     nice -n 10 python benchmarks/grid_status.py --measure   # time a few epochs first
+    python benchmarks/grid_status.py --in-flight ../grid/benchmarks/results/bciciv2b_pooled_paper
 """
 
 from __future__ import annotations
@@ -369,7 +370,20 @@ def in_flight(folder: Path) -> pd.DataFrame:
 
 
 def main() -> None:
-    if "--measure" in sys.argv[1:]:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--measure", action="store_true", help="time a few epochs per model")
+    parser.add_argument(
+        "--in-flight",
+        type=Path,
+        default=RESULTS / "bciciv2b_pooled_paper",
+        metavar="OUT",
+        help="the paper grid's output folder whose checkpoints to read (default: this "
+        "checkout's; e.g. the clone that runs the grid)",
+    )
+    args = parser.parse_args()
+    if args.measure:
         measure_epochs()
     table = status()
     lines = [
@@ -433,7 +447,7 @@ def main() -> None:
         paper.to_markdown(index=False),
         "",
     ]
-    flight = in_flight(RESULTS / "bciciv2b_pooled_paper")
+    flight = in_flight(args.in_flight)
     if len(flight):
         lines += [
             "### Paper-recipe fits in flight on this machine",
