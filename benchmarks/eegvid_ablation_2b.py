@@ -98,6 +98,22 @@ OPTION_SETS: dict[str, dict] = {
             ["SmoothTimeMask", {"probability": 0.5, "mask_len_samples": 50}],
         ]
     },
+    # target_norm with the augmentations that keep every channel: dropping one of
+    # 2b's three removes the C3/C4 contrast its classes live in (the augment set
+    # above diverged); both stages' training batches (--arms yes: its plain arm
+    # would be augmented too, and EEGNet plain is the bar)
+    "target_norm_augment": {
+        "stage1": {"target_norm": "layer"},
+        "augment": [
+            ["FTSurrogate", {"probability": 0.5, "phase_noise_magnitude": 0.5}],
+            ["SmoothTimeMask", {"probability": 0.5, "mask_len_samples": 50}],
+        ],
+    },
+    # target_norm with the Stage 1 checkpoint rule that weighs the weak-label CE fully
+    "target_norm_select_cls": {
+        "stage1": {"target_norm": "layer"},
+        "stage1_criterion": {"selection_cls_weight": 1.0},
+    },
 }
 STAGE1_KEYS = ["valid_loss", "valid_selection", "train_cls", "valid_cls", "valid_aux_acc",
                "valid_latent_nmse"]  # fmt: skip
