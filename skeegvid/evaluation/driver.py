@@ -41,6 +41,7 @@ from .results import (
     read_results,
     versions_text,
 )
+from .schedule import time_left as _eta
 from .schedule import too_late
 
 __all__ = ["Grid", "Interrupted", "execute"]
@@ -153,25 +154,19 @@ class Grid:
         return {"max_epochs": tlp_epochs, "patience": self.patience if keep else tlp_epochs}
 
     def checkpoint_dir(self, run: Run) -> Path:
-        """The run's checkpoint folder (under ``<out>/checkpoints`` unless chosen)."""
-        digest = hashlib.sha1("|".join(self.key(run)).encode()).hexdigest()[:10]
-        return self.checkpoint_root / f"{run.model}-{run.arm.value}-s{run.seed}-{digest}"
+        """The run's checkpoint folder: ``<out>/checkpoints/<fit>``, or ``<chosen>/<out>-<tag>/``.
 
-    @property
-    def checkpoint_root(self) -> Path:
-        """Where this grid's fits checkpoint.
-
-        ``<out>/checkpoints`` by default. A chosen folder (e.g. a cluster's
-        persistent scratch) may serve several output folders, and a run's key
-        leaves out ``--param``: each output folder gets its own subfolder
-        there, named after the folder and a digest of its absolute path, so
-        that two grids never resume each other's fits.
+        A chosen folder may serve several output folders, and a run's key leaves
+        out ``--param``: the digest of the output folder's absolute path keeps
+        two grids from resuming each other's fits.
         """
-        if self.checkpoints is None:
-            return self.out / "checkpoints"
-        where = str(self.out.resolve())
-        digest = hashlib.sha1(where.encode()).hexdigest()[:8]
-        return Path(self.checkpoints) / f"{self.out.resolve().name}-{digest}"
+        digest = hashlib.sha1("|".join(self.key(run)).encode()).hexdigest()[:10]
+        root = self.out / "checkpoints"
+        if self.checkpoints is not None:
+            where = self.out.resolve()
+            tag = hashlib.sha1(str(where).encode()).hexdigest()[:8]
+            root = Path(self.checkpoints) / f"{where.name}-{tag}"
+        return root / f"{run.model}-{run.arm.value}-s{run.seed}-{digest}"
 
 
 def _tlp_epochs(frame: pd.DataFrame) -> dict:
@@ -320,24 +315,6 @@ def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
             f"{len(state.failed)} runs failed (see {grid.out / 'errors.log'}): "
             "the next call runs them again."
         )
-
-
-def _eta(state: _State, now: float | None = None) -> str:
-    """``"; 3 of 10 fits done, about 2.1 h left"``: the time left from the finished fits.
-
-    The fits left take the finished fits' mean wall time each, less what the running
-    ones have already run, shared by the workers that will still have a fit (with
-    two workers the first fits finish together: counting them one after the other
-    would double the estimate).
-    """
-    done, total = state.done, state.total
-    now = time.perf_counter() if now is None else now
-    remaining = total - done
-    running = sum(now - start for *_, start in state.inflight.values())
-    work = max(float(np.mean(state.durations)) * remaining - running, 0.0)
-    left = work / max(min(state.capacity, remaining), 1)
-    when = f"{left / 3600:.1f} h" if left >= 3600 else f"{left / 60:.0f} min"
-    return f"; {done} of {total} fits done" + (f", about {when} left" if total > done else "")
 
 
 def _drop(state: _State, bar) -> None:

@@ -50,6 +50,13 @@ INTRO = (
 )
 
 
+def _files(results_csv) -> list[Path]:
+    """One results file or several, as a list of paths."""
+    if isinstance(results_csv, str | Path):
+        return [Path(results_csv)]
+    return [Path(f) for f in results_csv]
+
+
 def _load(results_csv) -> pd.DataFrame:
     """Read a results file for the tables.
 
@@ -58,7 +65,7 @@ def _load(results_csv) -> pd.DataFrame:
     given :data:`~skeegvid.evaluation.results.NA` for every Stage 1 setting,
     whatever its row says, so that it pairs with each TLP configuration.
     """
-    frame = read_results(Path(results_csv))
+    frame = pd.concat([read_results(f) for f in _files(results_csv)], ignore_index=True)
     frame.loc[frame["pretrain"] != "yes", ["lambda_cls", "predictor", "objective"]] = NA
     frame["subject"] = frame["subject"].astype(str)
     frame["seed"] = frame["seed"].astype(int)
@@ -71,8 +78,9 @@ def _source_line(results_csv, frame: pd.DataFrame) -> str:
     fit = frame["subject"].where(frame["protocol"] != "pooled", "all")
     keys = [k for k in KEY if k in frame and k != "fold"]
     runs = len(frame.assign(_fit=fit).drop_duplicates(subset=[*keys, "_fit"]))
+    where = ", ".join(f"`{f}`" for f in _files(results_csv))
     return (
-        f"Source: `{results_csv}`: {runs} run{'s' if runs != 1 else ''} (fits) in the study's "
+        f"Source: {where}: {runs} run{'s' if runs != 1 else ''} (fits) in the study's "
         f"setting, {len(frame)} rows (a pooled run has one row overall and one per test "
         "subject; a within-subject or LOSO run, one row for its subject)."
     )
@@ -109,20 +117,20 @@ def make_report(results_csv, out_dir=None) -> Path:
 
     Parameters
     ----------
-    results_csv : path-like
+    results_csv : path-like or list of path-like
         A ``results.csv`` written by :func:`run_benchmark` (or by hand with
         the same columns; ``lambda_cls``/``predictor``/``budget`` are
-        optional). Rows of several budgets are reported side by side.
+        optional), or several, read as one (e.g. one grid per recipe). Rows
+        of several budgets are reported side by side.
     out_dir : path-like, optional
-        Where to write (default: the CSV's folder).
+        Where to write (default: the (first) CSV's folder).
 
     Returns
     -------
     Path
         The report's path.
     """
-    results_csv = Path(results_csv)
-    out_dir = Path(out_dir) if out_dir is not None else results_csv.parent
+    out_dir = Path(out_dir) if out_dir is not None else _files(results_csv)[0].parent
     out_dir.mkdir(parents=True, exist_ok=True)
     everything = _load(results_csv)
     # Transductive and label-scarce runs are configurations of their own: the

@@ -9,13 +9,15 @@ runs of its arm in the results file, which follow the machine it runs on.
 
 from __future__ import annotations
 
+import time
 from datetime import datetime, timedelta
 
+import numpy as np
 import pandas as pd
 
 from .results import KEY, select_rows
 
-__all__ = ["RECENT_RUNS", "expected_seconds", "parse_stop_by", "too_late"]
+__all__ = ["RECENT_RUNS", "expected_seconds", "parse_stop_by", "time_left", "too_late"]
 
 #: How many of an arm's latest runs estimate its next one's duration (the machine may change).
 RECENT_RUNS = 5
@@ -107,3 +109,23 @@ def too_late(frame: pd.DataFrame, deadline: datetime, **arm) -> str | None:
         return None
     why = "" if expected is None else f", expected {expected / 60:.0f} min"
     return f"stop-by {deadline:%Y-%m-%d %H:%M}{why}"
+
+
+def time_left(state, now: float | None = None) -> str:
+    """``"; 3 of 10 fits done, about 2.1 h left"``: a grid's time left, from its finished fits.
+
+    The fits left take the finished fits' mean wall time each, less what the running
+    ones have already run, shared by the workers that will still have a fit (with
+    two workers the first fits finish together: counting them one after the other
+    would double the estimate). ``state`` is the driver's: ``done``, ``total``,
+    ``durations`` (the finished fits' seconds), ``inflight`` (their start times
+    last) and ``capacity``.
+    """
+    done, total = state.done, state.total
+    now = time.perf_counter() if now is None else now
+    remaining = total - done
+    running = sum(now - start for *_, start in state.inflight.values())
+    work = max(float(np.mean(state.durations)) * remaining - running, 0.0)
+    left = work / max(min(state.capacity, remaining), 1)
+    when = f"{left / 3600:.1f} h" if left >= 3600 else f"{left / 60:.0f} min"
+    return f"; {done} of {total} fits done" + (f", about {when} left" if total > done else "")

@@ -162,3 +162,17 @@ def test_a_change_of_zero_is_drawn_on_the_zero_line(tmp_path):
     fig = plot_gains(_paired(_load(path), "seed"), tmp_path / "gains.png")
     ys = [c.get_offsets()[0][1] for c in fig.axes[0].collections if len(c.get_offsets()) == 1]
     assert ys.count(0.0) == 6  # every seed's marker, at both levels, sits on the line
+
+
+def test_one_report_from_a_results_file_per_recipe(two_recipes, tmp_path):
+    """Each grid keeps its own folder (one per recipe); the report reads them as one."""
+    frame = pd.read_csv(two_recipes)
+    files = []
+    for budget in ("cpu", "paper"):
+        (tmp_path / budget).mkdir()
+        files.append(tmp_path / budget / "results.csv")
+        frame[frame["budget"] == budget].to_csv(files[-1], index=False)
+    joined = make_report(files, tmp_path / "joined").read_text()
+    assert f"Source: `{files[0]}`, `{files[1]}`: 18 runs (fits)" in joined
+    whole = make_report(two_recipes, tmp_path / "whole").read_text()
+    assert joined.split("## Pooled cross-session")[1] == whole.split("## Pooled cross-session")[1]
