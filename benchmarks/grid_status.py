@@ -297,8 +297,27 @@ def paper_estimate(frames, measured: bool = False) -> pd.DataFrame:
                     len(missing) * (s1 * t1 + s2 * t2) / 3600, 1
                 )
             row["s/epoch S1, S2"] = f"{t1:.1f}, {t2:.1f}"
+            row["missing core-h (as run)"] = _as_run(done, model, pretrain, len(missing))
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _as_run(done: pd.DataFrame, model: str, pretrain: str, n_missing: int) -> float:
+    """The missing fits at the median fit time of the arm's finished paper fits (NaN: none).
+
+    A compute-matched run that repeated its plain run was written from it without
+    a fit: where every finished one did, the arm costs nothing.
+    """
+    if done.empty:
+        return np.nan
+    rows = select_rows(done, model=model, pretrain=pretrain, subject="all")
+    if pretrain == "matched" and len(rows):
+        plain = select_rows(done, model=model, pretrain="no", subject="all")
+        epochs = dict(zip(plain["seed"].astype(int), plain["stage2_epochs"]))
+        if all(epochs.get(int(s)) == e for s, e in zip(rows["seed"], rows["stage2_epochs"])):
+            return 0.0
+    seconds = pd.to_numeric(rows["fit_time"], errors="coerce").dropna()
+    return round(n_missing * float(seconds.median()) / 3600, 1) if len(seconds) else np.nan
 
 
 def measure_epochs(n_epochs: int = 2) -> dict:
@@ -427,13 +446,14 @@ def main() -> None:
             )
             + ")."
         )
+    as_run = paper["missing core-h (as run)"].sum()
     lines += [
         f"## Issue 33: the paper recipe, about {low:.0f} to {central:.0f} single-thread hours "
-        "missing",
+        f"missing by the epoch estimate, at least {as_run:.0f} as its fits have run",
         "",
         "`--budget paper` (lr 3e-4 / 1e-4, patience 100, up to 10,000 epochs), pooled 2b, "
-        "seeds 0-2, in `benchmarks/results/bciciv2b_pooled_paper/`. Too few of its fits "
-        "have finished to take their median, so the estimate is per epoch: the epochs each "
+        "seeds 0-2, in `benchmarks/results/bciciv2b_pooled_paper/`. The estimate is per "
+        "epoch: the epochs each "
         "stage is expected to run times the time of "
         f"one epoch ({source}). Low: each stage's best epoch comes where it came under cpu "
         "(lr 1e-3, patience 10), then 100 epochs of patience. Central: the best epoch comes "
@@ -442,7 +462,9 @@ def main() -> None:
         "stages' epochs (the benchmark then writes the plain run's rows for it), and those "
         "epochs otherwise. "
         f"With `--n-jobs 2` on two cores the wall time is about half: {low / 2:.0f} to "
-        f"{central / 2:.0f} h.{measured}",
+        f"{central / 2:.0f} h.{measured} *As run*: the missing fits at the median fit "
+        "time of the arm's finished paper fits (one thread, beside other fits; NaN where "
+        f"none recorded one): {as_run:.0f} single-thread hours where known.",
         "",
         paper.to_markdown(index=False),
         "",

@@ -41,3 +41,20 @@ def test_each_stage_reports_its_epochs_and_the_epoch_its_score_keeps(grid_status
 
 def test_no_checkpoints_no_rows(grid_status, tmp_path):
     assert grid_status.in_flight(tmp_path).empty
+
+
+def test_as_run_costs_the_arms_median_fit_and_a_matched_copy_nothing(grid_status):
+    import pandas as pd
+
+    def row(pretrain, seed, fit_time, epochs):
+        return {"model": "eegnet", "pretrain": pretrain, "seed": seed, "subject": "all",
+                "fit_time": fit_time, "stage2_epochs": epochs}  # fmt: skip
+
+    done = pd.DataFrame(
+        [row("no", 0, 3600.0, 798), row("no", 1, 7200.0, 500), row("matched", 0, 3600.0, 798)]
+    )
+    assert grid_status._as_run(done, "eegnet", "no", 2) == 3.0  # 2 x 1.5 h
+    assert grid_status._as_run(done, "eegnet", "matched", 2) == 0.0  # it repeated its plain run
+    assert pd.isna(grid_status._as_run(done, "eegnet", "yes", 2))  # nothing measured
+    fitted = done.assign(stage2_epochs=[798, 500, 1071])  # a matched run that was fitted
+    assert grid_status._as_run(fitted, "eegnet", "matched", 2) == 2.0
