@@ -22,6 +22,27 @@ def load_benchmark(name: str):
     return module
 
 
+def small_grid(**overrides):
+    """A driver :class:`~skeegvid.evaluation.driver.Grid`: pooled EEGNet, seed 0, one config."""
+    from skeegvid.evaluation.driver import Grid
+
+    settings = dict(
+        protocol="pooled",
+        budget="quick",
+        models=["eegnet"],
+        seeds=[0],
+        lambdas=[0.1],
+        predictors=["rope"],
+        objectives=["full"],
+        stage1_data=["train"],
+        fractions=["1"],  # formatted, as run_benchmark gives them
+        max_epochs=100,
+        patience=10,
+        device="cpu",
+    )
+    return Grid(**{**settings, **overrides})
+
+
 def _row(protocol, model, pretrain, seed, subject, win, trial, **kw):
     row = dict.fromkeys(RESULT_COLUMNS)
     row.update(

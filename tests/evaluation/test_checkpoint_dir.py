@@ -9,6 +9,7 @@ from skeegvid.evaluation.driver import Interrupted
 from skeegvid.evaluation.runner import run_benchmark
 
 from ._faults import CtrlCOnce
+from .conftest import small_grid
 from .test_parallel_grid import _sorted
 from .test_runner import _tiny_dataset
 
@@ -41,29 +42,12 @@ def test_a_cut_fit_resumes_from_a_chosen_checkpoint_folder(tmp_path):
 
 
 def test_two_output_folders_never_share_a_checkpoint(tmp_path):
-    from skeegvid.evaluation.driver import Grid
     from skeegvid.evaluation.grid import plan_runs
 
     def folder(out):
-        grid = Grid(
-            protocol="pooled",
-            budget="quick",
-            models=["eegnet"],
-            seeds=[0],
-            lambdas=[0.1],
-            predictors=["rope"],
-            objectives=["full"],
-            stage1_data=["train"],
-            fractions=["1"],
-            max_epochs=3,
-            patience=2,
-            device="cpu",
-            out=out,
-            checkpoints=tmp_path / "scratch",
-        )
-        return grid.checkpoint_dir(
-            next(plan_runs(grid.models, "no", grid.seeds, *grid.axes, ["all"]))
-        )
+        grid = small_grid(out=out, checkpoints=tmp_path / "scratch")
+        (run,) = plan_runs(grid.models, "no", grid.seeds, *grid.axes, ["all"])
+        return grid.checkpoint_dir(run)
 
     a, b = folder(tmp_path / "a" / "res"), folder(tmp_path / "b" / "res")
     assert a != b and a.parent.parent == b.parent.parent == tmp_path / "scratch"

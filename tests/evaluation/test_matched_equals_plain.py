@@ -17,6 +17,7 @@ from skeegvid.evaluation import driver
 from skeegvid.evaluation.matched import equal_to_plain
 from skeegvid.evaluation.runner import run_benchmark
 
+from .conftest import small_grid
 from .test_runner import _tiny_dataset
 
 #: budget paper, with caps small enough for a test; one torch thread (bit-identical fits)
@@ -96,20 +97,7 @@ def test_a_plain_run_that_hit_its_cap_leaves_the_matched_run_to_fit(tmp_path, ca
     ],
 )
 def test_the_rule(budget, patience, row, equal):
-    grid = driver.Grid(
-        protocol="pooled",
-        budget=budget,
-        models=["eegnet"],
-        seeds=[0],
-        lambdas=[0.1],
-        predictors=["rope"],
-        objectives=["full"],
-        stage1_data=["train"],
-        fractions=[1.0],
-        max_epochs=100,
-        patience=patience,
-        device="cpu",
-    )
+    grid = small_grid(budget=budget, patience=patience)
     caps = {"max_epochs": 10, "patience": patience}
     assert equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
 
