@@ -164,15 +164,32 @@ def test_a_change_of_zero_is_drawn_on_the_zero_line(tmp_path):
     assert ys.count(0.0) == 6  # every seed's marker, at both levels, sits on the line
 
 
-def test_one_report_from_a_results_file_per_recipe(two_recipes, tmp_path):
-    """Each grid keeps its own folder (one per recipe); the report reads them as one."""
-    frame = pd.read_csv(two_recipes)
-    files = []
+def _one_folder_per_recipe(results_csv, tmp_path) -> list:
+    """``tmp_path/<budget>/results.csv`` for each budget of the file, as a grid writes it."""
+    frame = pd.read_csv(results_csv)
     for budget in ("cpu", "paper"):
         (tmp_path / budget).mkdir()
-        files.append(tmp_path / budget / "results.csv")
-        frame[frame["budget"] == budget].to_csv(files[-1], index=False)
+        frame[frame["budget"] == budget].to_csv(tmp_path / budget / "results.csv", index=False)
+    return [tmp_path / "cpu", tmp_path / "paper"]
+
+
+def test_one_report_from_a_results_file_per_recipe(two_recipes, tmp_path):
+    """Each grid keeps its own folder (one per recipe); the report reads them as one."""
+    files = [grid / "results.csv" for grid in _one_folder_per_recipe(two_recipes, tmp_path)]
     joined = make_report(files, tmp_path / "joined").read_text()
     assert f"Source: `{files[0]}`, `{files[1]}`: 18 runs (fits)" in joined
     whole = make_report(two_recipes, tmp_path / "whole").read_text()
     assert joined.split("## Pooled cross-session")[1] == whole.split("## Pooled cross-session")[1]
+
+
+def test_the_recipes_script_writes_one_report_from_both_grids(two_recipes, tmp_path, monkeypatch):
+    from .conftest import load_benchmark
+
+    grids = _one_folder_per_recipe(two_recipes, tmp_path)
+    out = tmp_path / "recipes"
+    argv = ["recipes_2b.py", "--grids", *map(str, grids), "--out", str(out)]
+    monkeypatch.setattr("sys.argv", argv)
+    load_benchmark("recipes_2b").main()
+    text = (out / "report.md").read_text()
+    assert "### Verdict per recipe" in text and (out / "gains.png").is_file()
+    assert not (out / "results.csv").exists()  # the rows stay in their grids' folders
