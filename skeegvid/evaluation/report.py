@@ -130,7 +130,8 @@ def make_report(results_csv, out_dir=None) -> Path:
     Path
         The report's path.
     """
-    out_dir = Path(out_dir) if out_dir is not None else _files(results_csv)[0].parent
+    results_csv = _files(results_csv)  # once: an iterator of paths is read a single time
+    out_dir = Path(out_dir) if out_dir is not None else results_csv[0].parent
     out_dir.mkdir(parents=True, exist_ok=True)
     everything = _load(results_csv)
     # Transductive and label-scarce runs are configurations of their own: the
