@@ -286,7 +286,11 @@ def markdown(rows: list[dict], command: str, note: str = "") -> str:
     lines = ["# EEG-VID regularisation ablation, pooled BCI IV-2b", ""]
     if note:
         lines += [note, ""]
-    lines += [f"Command (last run): `{command}`", ""]
+    commands = list(dict.fromkeys(r["command"] for r in rows if r.get("command")))
+    if not commands or any(not r.get("command") for r in rows):
+        commands.append(command)  # rows from before each row kept its own command
+    label = "Command" if len(commands) == 1 else "Commands (each ran some of the rows)"
+    lines += [f"{label}:", ""] + [f"- `{c}`" for c in commands] + [""]
     for field in ("budget", "subjects", "max_epochs", "device"):
         values = sorted({json.dumps(r.get(field)) for r in rows})
         lines.append(f"- {field}: {', '.join(values)}")
@@ -436,7 +440,7 @@ def main(argv=None) -> Path:
         if args.force:
             shutil.rmtree(folder, ignore_errors=True)
         print(f"-- {name} arm={arm} seed={seed}{resumes}", flush=True)
-        row = run_row(name, arm, seed, args, X, y, train, folder)
+        row = {**run_row(name, arm, seed, args, X, y, train, folder), "command": command}
         rows = [r for r in rows if _key(r) != _key(row)] + [row]
         path.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
         stem.with_suffix(".md").write_text(markdown(rows, command, args.note))
