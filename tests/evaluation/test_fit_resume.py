@@ -23,9 +23,9 @@ class _Interrupt(Callback):
             raise RuntimeError(f"interrupted after epoch {self.k}")
 
 
-def _estimator(folder, interrupt=None):
+def _estimator(folder, interrupt=None, model="eegnet"):
     est = make_estimator(
-        "eegnet",
+        model,
         pretrain=True,
         seed=0,
         sfreq=100.0,
@@ -42,33 +42,36 @@ def _estimator(folder, interrupt=None):
     return est
 
 
-@pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
+# a braindecode backbone (TLP-EEGNet) and the EEG-VID encoder (its EMA target,
+# intent Transformer and statistical branch all restore)
+@pytest.fixture(scope="module", params=["eegnet", "eegvid"])
+def uninterrupted(request, tmp_path_factory):
+    model = request.param
     data = _tiny_dataset(sfreq=100.0)
     X, y = data.X[:64], data.y[:64]
     plain = make_estimator(
-        "eegnet", pretrain=True, seed=0, sfreq=100.0, max_epochs=4, patience=4, batch_size=16
+        model, pretrain=True, seed=0, sfreq=100.0, max_epochs=4, patience=4, batch_size=16
     ).fit(X, y)
     expected = plain.predict_proba(X)
     # checkpointing every epoch changes nothing
-    whole = _estimator(tmp_path_factory.mktemp("whole")).fit(X, y)
+    whole = _estimator(tmp_path_factory.mktemp("whole"), model=model).fit(X, y)
     np.testing.assert_array_equal(whole.predict_proba(X), expected)
     assert resumed_seconds(whole) == 0.0  # ran in one go
-    return X, y, expected, whole.named_steps["classifier"].n_epochs_
+    return X, y, expected, whole.named_steps["classifier"].n_epochs_, model
 
 
 @pytest.mark.parametrize("interrupt", [(1, 2), (2, 3)], ids=["stage1", "stage2"])
 def test_interrupted_fit_resumes_to_the_uninterrupted_probabilities(
     tmp_path, uninterrupted, interrupt
 ):
-    X, y, expected, n_epochs = uninterrupted
+    X, y, expected, n_epochs, model = uninterrupted
 
     folder = tmp_path / "cut"
     with pytest.raises(RuntimeError, match="interrupted"):
-        _estimator(folder, interrupt).fit(X, y)
+        _estimator(folder, interrupt, model).fit(X, y)
     stage = f"stage{interrupt[0]}"
     assert (folder / stage / "training_checkpoint.pt").is_file()
-    resumed = _estimator(folder).fit(X, y)  # a new process would build it anew
+    resumed = _estimator(folder, model=model).fit(X, y)  # a new process would build it anew
     clf = resumed.named_steps["classifier"]
     checkpoint = clf.callbacks[-1] if interrupt[0] == 2 else clf.pretrainer_.callbacks[-1]
     assert checkpoint.resumed_from_ == interrupt[1]
