@@ -164,11 +164,10 @@ def main(argv=None) -> Path:
     parser.add_argument("--arms", nargs="+", default=["yes"], choices=["yes", "no"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--budget", default="cpu")
-    parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--data", default=None, help="BCI IV-2b folder (default: SKEEGVID_DATA)")
     parser.add_argument("--out", default="benchmarks/results")
     args = parser.parse_args(argv)
-    torch.set_num_threads(args.threads)
+    torch.set_num_threads(1)  # as the ablation's rows it is compared with
     warnings.filterwarnings("ignore", category=FutureWarning)
     command = "python benchmarks/eegvid_trial_context_2b.py " + " ".join(
         sys.argv[1:] if argv is None else argv
