@@ -237,23 +237,33 @@ class _State:
         """Whether ``run`` is still queued or running in this call."""
         return run in self.queue or run in [v[0] for v in self.inflight.values()]
 
-    def start(self, run: Run) -> str | dict | pd.DataFrame:
-        """``"wait"``, ``"skip"``, the run's caps (it may start) or the plain rows it equals."""
+    def start(self, run: Run) -> _Start:
+        """Whether ``run`` waits, is skipped, fits (with its caps) or copies plain rows."""
         if run.arm is not Arm.MATCHED:
-            return self.grid.caps(run, None)
+            return _Start("fit", caps=self.grid.caps(run, None))
         pair = self.grid.paired(run)
         epochs = self.epochs.get(self.grid.key(pair))
         if epochs is None:
-            return "wait" if self.pending(pair) else "skip"
-        caps = self.grid.caps(run, epochs)
+            return _Start("wait" if self.pending(pair) else "skip")
+        fit = _Start("fit", caps=self.grid.caps(run, epochs))
         if not BUDGETS[self.grid.budget]["matched_patience"]:
-            return caps
+            return fit
         plain = self.grid.plain_pair(run)
         rows = self.plain.get(self.grid.key(plain))
         if rows is None:
             # wait for the plain run if this call runs it: it may make this fit needless
-            return "wait" if self.pending(plain) else caps
-        return rows if equal_to_plain(self.grid, caps, rows) else caps
+            return _Start("wait") if self.pending(plain) else fit
+        return _Start("copy", rows=rows) if equal_to_plain(self.grid, fit.caps, rows) else fit
+
+
+@dataclass(frozen=True)
+class _Start:
+    """What :meth:`_State.start` decided for a run: ``action`` is ``"wait"``, ``"skip"``,
+    ``"fit"`` (under ``caps``) or ``"copy"`` (the plain ``rows`` it would repeat)."""
+
+    action: str
+    caps: dict | None = None
+    rows: pd.DataFrame | None = None
 
 
 def execute(grid: Grid, plan: list[Run], executor, data, verbose: bool) -> None:
@@ -329,17 +339,17 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
     grid, i = state.grid, 0
     while i < len(state.queue) and len(state.inflight) < executor.capacity:
         run = state.queue[i]
-        caps = state.start(run)
-        if isinstance(caps, str) and caps == "wait":
+        decision = state.start(run)
+        if decision.action == "wait":
             i += 1
             continue
         state.queue.pop(i)
         state.numbered += 1
         label = f"[{state.numbered}/{n_todo}] {grid.protocol} {run.label()}"
-        if isinstance(caps, pd.DataFrame):
-            _write_equal_to_plain(state, run, label, caps, bar)
+        if decision.action == "copy":
+            _write_equal_to_plain(state, run, label, decision.rows, bar)
             continue
-        if caps == "skip":
+        if decision.action == "skip":
             grid.log(f"{label}: skipped, its paired Stage 1 run is not in {grid.csv} yet.")
             _drop(state, bar)
             continue
@@ -362,6 +372,7 @@ def _submit(state: _State, executor, handle, bar, n_todo: int) -> None:
             state.not_started += 1
             _drop(state, bar)
             continue
+        caps = decision.caps
         if run.arm is Arm.MATCHED:
             label += f" ({caps['max_epochs']} epochs)"
         folder = grid.checkpoint_dir(run)
