@@ -109,6 +109,12 @@ OPTION_SETS: dict[str, dict] = {
             ["SmoothTimeMask", {"probability": 0.5, "mask_len_samples": 50}],
         ],
     },
+    # target_norm, and Stage 2 trains half its contexts on their window alone: a trial's
+    # windows then decide less alike, so their mean corrects more (--arms yes)
+    "target_norm_history_drop": {
+        "stage1": {"target_norm": "layer"},
+        "stage2": {"history_dropout": 0.5},
+    },
     # target_norm with the Stage 1 checkpoint rule that weighs the weak-label CE fully
     "target_norm_select_cls": {
         "stage1": {"target_norm": "layer"},

@@ -196,6 +196,7 @@ class ContextEstimatorMixin:
         selection=None,
         monitor: str = "valid_loss",
         param_groups: list | None = None,
+        history_dropout: float = 0.0,
         **criterion_params,
     ) -> None:
         """Train ``module`` with skorch on event batches; set ``module_`` and ``history_``.
@@ -208,7 +209,9 @@ class ContextEstimatorMixin:
         (Stage 1; see
         :meth:`~skeegvid.nn.objectives.Stage1Criterion.selection_score`), and
         ``monitor`` what early stopping watches; ``param_groups`` (skorch's
-        ``(pattern, options)`` pairs) gives parameters their own learning rate.
+        ``(pattern, options)`` pairs) gives parameters their own learning rate,
+        and ``history_dropout`` is the training batches' (see
+        :class:`~skeegvid.nn.data.EventCollator`).
         """
         from skorch.helper import predefined_split
 
@@ -233,7 +236,9 @@ class ContextEstimatorMixin:
             max_epochs=self.max_epochs,
             train_split=predefined_split(valid_ds) if has_valid else None,
             iterator_train__shuffle=True,
-            iterator_train__collate_fn=collate,
+            iterator_train__collate_fn=EventCollator(
+                self.n_history, include_last=include_last, history_dropout=history_dropout
+            ),
             iterator_valid__collate_fn=collate,
             callbacks=make_callbacks(
                 terms,

@@ -102,6 +102,10 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         what the encoder learned. ``()`` transfers the whole stack, as in the
         paper. Only the EEG-VID decoder keeps the intent branch and predictor,
         so with a "TLP-" backbone, or without Stage 1, this has no effect.
+    history_dropout : float, default=0.0
+        Stage 2: probability that a training context's history is replaced by
+        its current window repeated, so the decoder also learns to decide a
+        window alone. ``0.0`` trains on full histories, as in the paper.
     device : str, default="cpu"
         Torch device of both stages, e.g. ``"cuda"``.
     random_state : int, RandomState or None
@@ -166,6 +170,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         decoder_dropout: float = 0.1,
         pretrained_lr_scale: float = 1.0,
         reset_parts: tuple[str, ...] = (),
+        history_dropout: float = 0.0,
         device: str = "cpu",
         random_state=None,
         verbose: int = 1,
@@ -193,6 +198,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         self.decoder_dropout = decoder_dropout
         self.pretrained_lr_scale = pretrained_lr_scale
         self.reset_parts = reset_parts
+        self.history_dropout = history_dropout
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
@@ -234,6 +240,8 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
         if self.decision not in DECISIONS:
             raise ValueError(f"decision must be one of {DECISIONS}, got {self.decision!r}.")
         check_reset_parts(self.reset_parts)
+        if not 0.0 <= float(self.history_dropout) < 1.0:
+            raise ValueError(f"history_dropout must be in [0, 1), got {self.history_dropout!r}.")
         check_scaling(self.scaling)
         y = labels_from_dataset(X, y, estimator=type(self).__name__)
         X, info = self._validate_fit_input(X)
@@ -364,6 +372,7 @@ class EEGVIDClassifier(WindowDecisionMixin, ContextEstimatorMixin, ClassifierMix
             ema_decay=ema_decay,
             batch_counts=counts[train_events],
             param_groups=self._pretrained_groups(module),
+            history_dropout=self.history_dropout,
             lambda_ce=self.lambda_ce,
             lambda_coord=self.lambda_coord,
             lambda_keep=self.lambda_keep,

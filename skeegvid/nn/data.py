@@ -113,15 +113,22 @@ class EventCollator:
     include_last : bool, default=False
         False for Stage 1 (one sample per window that has a next window);
         True for decoding (one sample per window).
+    history_dropout : float, default=0.0
+        Probability that a context's history is replaced by its current
+        window repeated (the padding a trial's first window always has), drawn
+        per context from torch's generator. Training batches only; ``0.0``
+        keeps every history, as in the paper.
 
     Notes
     -----
     It holds no data, so it pickles cheaply as a skorch parameter.
     """
 
-    def __init__(self, n_history: int = 4, include_last: bool = False):
+    def __init__(self, n_history: int = 4, include_last: bool = False,
+                 history_dropout: float = 0.0):  # fmt: skip
         self.n_history = n_history
         self.include_last = include_last
+        self.history_dropout = history_dropout
 
     def __call__(self, items) -> tuple[ContextBatch, torch.Tensor]:
         windows = torch.cat([w for w, _ in items]) if len(items) > 1 else items[0][0]
@@ -129,9 +136,13 @@ class EventCollator:
         labels = torch.as_tensor([label for _, label in items], dtype=torch.long)
         ctx = make_contexts(counts, self.n_history, include_last=self.include_last)
         event = torch.from_numpy(ctx.event)
+        history = torch.from_numpy(ctx.history)
+        if self.history_dropout > 0:
+            alone = torch.rand(len(history)) < self.history_dropout
+            history[alone] = torch.from_numpy(ctx.current)[alone, None]
         batch = ContextBatch(
             windows=windows,
-            history=torch.from_numpy(ctx.history),
+            history=history,
             current=torch.from_numpy(ctx.current),
             target=torch.from_numpy(ctx.target),
             event=event,
@@ -139,4 +150,7 @@ class EventCollator:
         return batch, labels[event]
 
     def __repr__(self) -> str:
-        return f"EventCollator(n_history={self.n_history}, include_last={self.include_last})"
+        return (
+            f"EventCollator(n_history={self.n_history}, include_last={self.include_last}, "
+            f"history_dropout={self.history_dropout})"
+        )
