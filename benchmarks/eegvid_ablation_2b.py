@@ -109,6 +109,9 @@ OPTION_SETS: dict[str, dict] = {
             ["SmoothTimeMask", {"probability": 0.5, "mask_len_samples": 50}],
         ],
     },
+    # Stage 2 trains half its contexts on their window alone, without Stage 1 too
+    # (--arms no: how much of target_norm_history_drop's gain needs Stage 1)
+    "history_drop": {"stage2": {"history_dropout": 0.5}},
     # target_norm, and Stage 2 trains half its contexts on their window alone: a trial's
     # windows then decide less alike, so their mean corrects more (--arms yes)
     "target_norm_history_drop": {
