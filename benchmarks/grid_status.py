@@ -375,6 +375,10 @@ def in_flight(folder: Path) -> pd.DataFrame:
         scored = [r for r in history if r.get(score) is not None]
         best = min(scored, key=lambda r: r[score])["epoch"] if scored else np.nan
         durations = [r["dur"] for r in history if "dur" in r][-20:]
+        per_epoch = float(np.median(durations)) if durations else np.nan
+        # a stage stops after `patience` epochs without a better score: that many are
+        # left at least (a better epoch starts the count again)
+        left = 0 if state["finished"] else max(1, int(best) + PAPER_PATIENCE - len(history))
         rows.append(
             {
                 "fit": path.parent.parent.name.rsplit("-", 1)[0],
@@ -382,7 +386,9 @@ def in_flight(folder: Path) -> pd.DataFrame:
                 "epochs run": len(history),
                 "best epoch": best,
                 "finished": bool(state["finished"]),
-                "s/epoch (last 20)": round(float(np.median(durations)), 1) if durations else np.nan,
+                "s/epoch (last 20)": round(per_epoch, 1),
+                "epochs left (at least)": left,
+                "h left (at least)": round(left * per_epoch / 3600, 2),
             }
         )
     return pd.DataFrame(rows)
@@ -476,8 +482,10 @@ def main() -> None:
             "",
             "From their mid-fit checkpoints when this file was written. A stage stops after "
             "100 epochs without a better score (Stage 1: its selection score; Stage 2: the "
-            "validation loss) and restores the best epoch; s/epoch beside other fits on 2 "
-            "cores.",
+            "validation loss) and restores the best epoch, so an unfinished stage has at "
+            "least its best epoch + 100 − its epochs run left (more where it still improves); "
+            "s/epoch is the median wall time of the last 20 epochs beside other fits on 2 "
+            "cores (a Stage 1 still to come is not counted).",
             "",
             flight.to_markdown(index=False),
             "",

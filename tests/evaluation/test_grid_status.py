@@ -37,6 +37,10 @@ def test_each_stage_reports_its_epochs_and_the_epoch_its_score_keeps(grid_status
     assert table.loc["stage1", "epochs run"] == 3 and table.loc["stage1", "best epoch"] == 2
     assert table.loc["stage2", "best epoch"] == 2 and not table.loc["stage2", "finished"]
     assert table.loc["stage1", "s/epoch (last 20)"] == 4.0
+    # finished: nothing left; Stage 2's best epoch 2 of 3 leaves 2 + 100 - 3 epochs at 1 s
+    assert table.loc["stage1", "epochs left (at least)"] == 0
+    assert table.loc["stage2", "epochs left (at least)"] == 99
+    assert table.loc["stage2", "h left (at least)"] == round(99 / 3600, 2)
 
 
 def test_no_checkpoints_no_rows(grid_status, tmp_path):
