@@ -118,6 +118,17 @@ OPTION_SETS: dict[str, dict] = {
         "stage1": {"target_norm": "layer"},
         "stage2": {"history_dropout": 0.5},
     },
+    # target_norm_history_drop with a Stage 2 regulariser on top (Stage 2 only, so
+    # Stage 1 is target_norm's own: --arms yes)
+    "target_norm_history_drop_decoder_drop": {
+        "stage1": {"target_norm": "layer"},
+        "stage2": {"history_dropout": 0.5, "decoder_dropout": 0.5},
+    },
+    "target_norm_history_drop_smooth": {
+        "stage1": {"target_norm": "layer"},
+        "stage2": {"history_dropout": 0.5},
+        "stage2_criterion": {"label_smoothing": 0.1},
+    },
     # target_norm with the Stage 1 checkpoint rule that weighs the weak-label CE fully
     "target_norm_select_cls": {
         "stage1": {"target_norm": "layer"},
