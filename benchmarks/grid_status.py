@@ -377,8 +377,9 @@ def in_flight(folder: Path) -> pd.DataFrame:
         durations = [r["dur"] for r in history if "dur" in r][-20:]
         per_epoch = float(np.median(durations)) if durations else np.nan
         # a stage stops after `patience` epochs without a better score: that many are
-        # left at least (a better epoch starts the count again)
-        left = 0 if state["finished"] else max(1, int(best) + PAPER_PATIENCE - len(history))
+        # left at least (a better epoch starts the count again; no score yet: all of them)
+        last_best = int(best) if scored else 0
+        left = 0 if state["finished"] else max(1, last_best + PAPER_PATIENCE - len(history))
         rows.append(
             {
                 "fit": path.parent.parent.name.rsplit("-", 1)[0],

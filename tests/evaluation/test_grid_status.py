@@ -43,6 +43,13 @@ def test_each_stage_reports_its_epochs_and_the_epoch_its_score_keeps(grid_status
     assert table.loc["stage2", "h left (at least)"] == round(99 / 3600, 2)
 
 
+def test_a_stage_cut_before_its_first_score_has_its_whole_patience_left(grid_status, tmp_path):
+    path = tmp_path / "checkpoints" / "eegnet-no-s0-0a8a398df2" / "stage2"
+    _checkpoint(path / "training_checkpoint.pt", [{"epoch": 1, "valid_loss": None}], False)
+    row = grid_status.in_flight(tmp_path).iloc[0]
+    assert row["epochs left (at least)"] == 99  # 0 + 100 - 1 epochs run
+
+
 def test_no_checkpoints_no_rows(grid_status, tmp_path):
     assert grid_status.in_flight(tmp_path).empty
 
