@@ -133,7 +133,7 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="TIME",
         help="start no run expected to end after TIME (HH:MM: its next time, tomorrow once "
-        "passed; or an ISO date-time); the expected duration is the median of the arm's "
+        "passed, now during that minute; or an ISO date-time); the expected duration is the median of the arm's "
         "latest runs in results.csv",
     )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")

@@ -30,7 +30,8 @@ def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
     ----------
     value : str or datetime
         ``"19:05"`` (the next time the clock reads 19:05: today, or tomorrow
-        once it has passed, as ``shutdown 19:05`` reads it), an ISO date-time
+        once it has passed, as ``shutdown 19:05`` reads it; during 19:05
+        itself it is now, so no run starts), an ISO date-time
         such as ``"2026-12-17T19:05"``, or a :class:`~datetime.datetime`
         (naive = local time).
     now : datetime, optional
@@ -65,6 +66,10 @@ def parse_stop_by(value, *, now: datetime | None = None) -> datetime:
     if clock is None:
         return parse_stop_by(moment, now=now)
     moment = now.replace(hour=clock.hour, minute=clock.minute, second=0, microsecond=0)
+    if moment == now.replace(second=0, microsecond=0):
+        # the minute the clock reads now is due, not tomorrow's: ``$(date +%H:%M)``
+        # stops a queue at once instead of letting it run for another day
+        return moment
     # a queue started at 22:30 with --stop-by 00:55 means tonight, not an error
     return moment if moment > now else moment + timedelta(days=1)
 

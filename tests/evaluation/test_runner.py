@@ -213,6 +213,10 @@ def test_parse_stop_by_reads_a_clock_time_or_an_iso_time():
     # a clock time already passed today means tomorrow (a queue started before midnight)
     assert parse_stop_by("17:59", now=now) == datetime(2026, 12, 18, 17, 59)
     assert parse_stop_by("00:55", now=datetime(2026, 12, 31, 22, 24)) == datetime(2027, 1, 1, 0, 55)
+    # the minute the clock reads now is due (``--stop-by $(date +%H:%M)``), not tomorrow
+    assert parse_stop_by("18:00", now=datetime(2026, 12, 17, 18, 0, 40)) == datetime(
+        2026, 12, 17, 18, 0
+    )
     with pytest.raises(ValueError, match="'soon' is not a time"):
         parse_stop_by("soon", now=now)
 
