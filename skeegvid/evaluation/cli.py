@@ -133,8 +133,8 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="TIME",
         help="start no run expected to end after TIME (HH:MM: its next time, tomorrow once "
-        "passed, now during that minute; or an ISO date-time); the expected duration is the median of the arm's "
-        "latest runs in results.csv",
+        "passed, now during that minute; or an ISO date-time); the expected duration is "
+        "the median of the arm's latest runs in results.csv",
     )
     p.add_argument("--report-only", action="store_true", help="only rewrite the report")
     p.add_argument(
