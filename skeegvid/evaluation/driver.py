@@ -31,7 +31,7 @@ import pandas as pd
 
 from .execution import FitTask, fit_run
 from .grid import BUDGETS, Arm, Run
-from .matched import equal_to_plain, plain_rows
+from .matched import equal_to_plain, matched_rows, plain_rows
 from .results import (
     FULL,
     _append,
@@ -431,18 +431,24 @@ def _collect(state: _State, future, bar) -> None:
 
 
 def _write_equal_to_plain(state: _State, run: Run, label: str, plain: pd.DataFrame, bar) -> None:
-    """Write a compute-matched run's rows as its plain run's (see :func:`equal_to_plain`)."""
+    """Write a compute-matched run's rows from its plain run's (see :func:`equal_to_plain`)."""
     grid = state.grid
     caps = grid.caps(run, state.epochs[grid.key(grid.paired(run))])
-    rows = plain.assign(pretrain=Arm.MATCHED.value, **caps)
-    # the plain run's fit time is what this fit would have cost: the arm's compute stays true
-    rows["early_stopped"] = [bool(e < caps["max_epochs"]) for e in rows["stage2_epochs"]]
-    first = rows.iloc[0]
-    grid.log(
-        f"{label} ({caps['max_epochs']} epochs): the plain run stopped on the same patience "
-        f"at epoch {int(first['stage2_epochs'])}, within this cap, so this fit would repeat it "
-        "epoch for epoch: its rows, without a second fit"
-    )
+    rows = matched_rows(plain, caps, Arm.MATCHED.value)
+    first, cap = plain.iloc[0], caps["max_epochs"]
+    epochs = int(first["stage2_epochs"])
+    if epochs <= cap:
+        how = (
+            f"stopped on the same patience at epoch {epochs}, within this cap, so this fit "
+            "would repeat it epoch for epoch"
+        )
+    else:
+        best = int(first["stage2_best_epoch"])
+        how = (
+            f"ran {epochs} epochs on the same patience and kept epoch {best}, within this cap, "
+            f"so this fit would repeat its first {cap} epochs and keep epoch {best}"
+        )
+    grid.log(f"{label} ({cap} epochs): the plain run {how}: its rows, without a second fit")
     state.done += 1
     if not _append(grid.csv, rows):
         grid.log(f"    {grid.csv} already holds {label}: not appended")

@@ -1,20 +1,24 @@
 """The compute-matched arm that needs no fit of its own (budget ``paper``).
 
-There the matched arm keeps the plain arm's patience. Where the plain run
-stopped on that patience within the matched run's cap, the matched fit would
-train the same network from the same seed on the same data, epoch for epoch,
-and stop at the same epoch with the same best weights: the driver writes the
-plain run's rows for it instead of fitting it again.
+There the matched arm keeps the plain arm's patience, so up to its cap it
+trains the same network from the same seed on the same data as the plain
+run, epoch for epoch. Where the plain run stopped on that patience within the
+cap, the matched fit would stop at the same epoch with the same best weights.
+Where the plain run went on past the cap, the matched fit stops at the cap
+and restores its best epoch so far: the plain run's best epoch, if that came
+by the cap. In both cases the driver writes the matched rows from the plain
+run's (:func:`matched_rows`) instead of fitting it again.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from .grid import BUDGETS, Arm
 from .results import _keys
 
-__all__ = ["equal_to_plain", "plain_rows"]
+__all__ = ["equal_to_plain", "matched_rows", "plain_rows"]
 
 
 def plain_rows(frame: pd.DataFrame) -> dict:
@@ -29,10 +33,12 @@ def plain_rows(frame: pd.DataFrame) -> dict:
 def equal_to_plain(grid, caps: dict, plain: pd.DataFrame) -> bool:
     """Whether a compute-matched fit under ``caps`` would repeat its plain run's fit.
 
-    It does where it keeps the plain arm's patience and the plain run stopped on
-    that patience (not on its own cap) by the matched run's cap: both fits then
-    train the same network from the same seed on the same data, epoch for
-    epoch, and stop at the same epoch with the same best weights.
+    Both keep the plain arm's patience and train the same network from the
+    same seed on the same data, so they agree epoch for epoch up to the
+    matched run's cap. The matched fit then ends with the plain run's weights
+    where the plain run stopped on that patience (not on its own cap) by the
+    cap, or where it ran past the cap and its best epoch came by the cap
+    (early stopping restores the best epoch so far at the cap).
 
     Parameters
     ----------
@@ -41,7 +47,8 @@ def equal_to_plain(grid, caps: dict, plain: pd.DataFrame) -> bool:
     caps : dict
         The matched run's ``max_epochs`` and ``patience``.
     plain : DataFrame
-        The plain run's rows (``stage2_epochs``, ``early_stopped``, ``patience``).
+        The plain run's rows (``stage2_epochs``, ``stage2_best_epoch``,
+        ``early_stopped``, ``patience``).
 
     Returns
     -------
@@ -50,10 +57,46 @@ def equal_to_plain(grid, caps: dict, plain: pd.DataFrame) -> bool:
     if not BUDGETS[grid.budget]["matched_patience"] or caps["patience"] != grid.patience:
         return False
     first = plain.iloc[0]
-    epochs, stopped = first["stage2_epochs"], first["early_stopped"]
-    return bool(
-        not pd.isna(epochs)
-        and stopped in (True, "True")  # as the file reads it, or as this call wrote it
-        and int(epochs) <= int(caps["max_epochs"])
-        and first["patience"] == grid.patience
+    epochs, best = first["stage2_epochs"], first.get("stage2_best_epoch", np.nan)
+    if pd.isna(epochs) or first["patience"] != grid.patience:
+        return False
+    cap = int(caps["max_epochs"])
+    if int(epochs) <= cap:
+        # as the file reads it, or as this call wrote it
+        return first["early_stopped"] in (True, "True")
+    return not pd.isna(best) and int(best) <= cap
+
+
+def matched_rows(plain: pd.DataFrame, caps: dict, arm: str) -> pd.DataFrame:
+    """The rows a compute-matched fit under ``caps`` writes, from its plain run's rows.
+
+    Only for a fit that :func:`equal_to_plain` finds would repeat the plain
+    run: the scores and the restored epoch are the plain run's; the epochs
+    run are the plain run's or the cap, whichever came first, and the fit
+    time is the plain run's for those epochs (its mean epoch time), so the
+    arm's compute stays true.
+
+    Parameters
+    ----------
+    plain : DataFrame
+        The plain run's rows.
+    caps : dict
+        The matched run's ``max_epochs`` and ``patience``.
+    arm : str
+        The value of the ``pretrain`` column of the matched arm.
+
+    Returns
+    -------
+    DataFrame
+    """
+    cap = int(caps["max_epochs"])
+    epochs = plain["stage2_epochs"].astype(int)
+    run = epochs.clip(upper=cap)
+    return plain.assign(
+        pretrain=arm,
+        **caps,
+        stage2_epochs=run,
+        fit_time=plain["fit_time"] * run / epochs,
+        hit_max_epochs=epochs >= cap,  # as a fit counts it: n_epochs_ >= max_epochs
+        early_stopped=epochs < cap,
     )

@@ -84,22 +84,70 @@ def test_a_plain_run_that_hit_its_cap_leaves_the_matched_run_to_fit(tmp_path, ca
     assert matched["max_epochs"] > 3
 
 
+def _plain(epochs, best, stopped=True, patience=2):
+    return {
+        "stage2_epochs": epochs,
+        "stage2_best_epoch": best,
+        "early_stopped": stopped,
+        "patience": patience,
+    }
+
+
 @pytest.mark.parametrize(
     "budget, patience, row, equal",
     [
-        ("paper", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 2}, True),
-        ("paper", 2, {"stage2_epochs": 8, "early_stopped": "True", "patience": 2.0}, True),
-        ("paper", 2, {"stage2_epochs": 10, "early_stopped": True, "patience": 2}, True),
-        ("paper", 2, {"stage2_epochs": 11, "early_stopped": True, "patience": 2}, False),
-        ("paper", 2, {"stage2_epochs": 8, "early_stopped": False, "patience": 2}, False),
-        ("paper", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 5}, False),
-        ("cpu", 2, {"stage2_epochs": 8, "early_stopped": True, "patience": 2}, False),
+        ("paper", 2, _plain(8, 6), True),
+        ("paper", 2, _plain(8, 6, stopped="True", patience=2.0), True),
+        ("paper", 2, _plain(10, 8), True),
+        # past the cap of 10: the matched fit keeps the best epoch so far at its cap
+        ("paper", 2, _plain(11, 9), True),
+        ("paper", 2, _plain(12, 10), True),
+        ("paper", 2, _plain(40, 10, stopped=False), True),  # the plain run's own cap
+        ("paper", 2, _plain(13, 11), False),  # its best came after the cap
+        ("paper", 2, _plain(8, 8, stopped=False), False),  # its own cap came first
+        ("paper", 2, _plain(8, 6, patience=5), False),
+        ("cpu", 2, _plain(8, 6), False),
     ],
 )
 def test_the_rule(budget, patience, row, equal):
     grid = small_grid(budget=budget, patience=patience)
     caps = {"max_epochs": 10, "patience": patience}
     assert equal_to_plain(grid, caps, pd.DataFrame([row])) is equal
+
+
+def test_a_plain_run_past_the_cap_whose_best_epoch_came_by_it_is_not_fitted_again(
+    tmp_path, fitted_twice, monkeypatch, capsys
+):
+    # the matched cap set between the plain run's kept epoch and its last one
+    plain = fitted_twice[(fitted_twice["pretrain"] == "no") & (fitted_twice["subject"] == "all")]
+    epochs, best = int(plain["stage2_epochs"].iloc[0]), int(plain["stage2_best_epoch"].iloc[0])
+    assert epochs > best  # it stopped on its patience (2) after its best epoch
+    cap = epochs - 1
+    caps = driver.Grid.caps
+
+    def capped(self, run, tlp_epochs):
+        out = caps(self, run, tlp_epochs)
+        return {**out, "max_epochs": cap} if run.arm.value == "matched" else out
+
+    monkeypatch.setattr(driver.Grid, "caps", capped)
+    data = _tiny_dataset(sfreq=100.0)
+    kw = dict(verbose=True, max_epochs=40, **GRID)
+    copied = run_benchmark(data, "pooled", out=tmp_path / "copied", **kw)
+    assert f"ran {epochs} epochs on the same patience and kept epoch {best}" in (
+        capsys.readouterr().err
+    )
+    monkeypatch.setattr(driver, "equal_to_plain", lambda *args: False)
+    fitted = run_benchmark(data, "pooled", out=tmp_path / "fitted", **kw)
+    assert "without a second fit" not in capsys.readouterr().err
+
+    # the real fit at that cap ran to it, restored the plain run's best epoch and scores
+    real = _arm(fitted, "matched")
+    assert (real["stage2_epochs"] == cap).all() and (real["stage2_best_epoch"] == best).all()
+    assert not real["early_stopped"].any()
+    pd.testing.assert_frame_equal(_arm(copied, "matched"), real)
+    row = copied[(copied["pretrain"] == "matched") & (copied["subject"] == "all")].iloc[0]
+    assert row["hit_max_epochs"] and row["max_epochs"] == cap
+    assert row["fit_time"] == pytest.approx(plain_fit_time(copied) * cap / epochs)
 
 
 def test_a_plain_run_from_an_earlier_call_counts_too(tmp_path, fitted_twice, capsys):
