@@ -68,12 +68,13 @@ def context_log_proba(clf, Xt) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """
     from scipy.special import log_softmax
 
-    X = clf._validate_predict_input(Xt)
-    bank, counts = clf._windows(X)
-    n_batch = clf._events_per_batch(counts)
-    history = clf._forward_all(clf.module_, bank, counts, ["logits"], n_batch)["logits"]
-    alone = np.ones(int(counts.sum()), dtype=int)  # one event per window
-    independent = clf._forward_all(clf.module_, bank, alone, ["logits"], n_batch * 4)["logits"]
+    from skeegvid.windows import to_windows
+
+    history = clf.decision_function_windows(Xt)
+    counts = np.bincount(clf.window_trial_index(Xt), minlength=len(Xt))
+    # every window as a trial of its own: its history is then itself alone
+    alone, _ = to_windows(np.asarray(Xt, dtype=np.float32), clf.window_size_)
+    independent = clf.decision_function_windows(alone)
     out = {
         "history": log_softmax(history.astype(np.float64), axis=1),
         "independent": log_softmax(independent.astype(np.float64), axis=1),
