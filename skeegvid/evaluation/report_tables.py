@@ -388,6 +388,9 @@ def training_section(frame: pd.DataFrame) -> list[str]:
         "epochs of both stages: where it says so, the plain network's own early stop came "
         "first (under `quick` and `cpu` that arm has no early stopping). Under `paper` it "
         "keeps the plain arm's patience, so such a run repeats its plain run epoch for epoch: "
-        "the benchmark writes the plain run's rows for it instead of fitting it a second time.",
+        "the benchmark writes the plain run's rows for it instead of fitting it a second time. "
+        "So it does where the plain run went past the cap but kept an epoch within it: the "
+        "matched fit would stop at its cap and restore that epoch (its row then counts the "
+        "cap's epochs, not stopped on patience).",
         "",
     ]
