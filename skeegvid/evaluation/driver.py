@@ -31,7 +31,7 @@ import pandas as pd
 
 from .execution import FitTask, fit_run
 from .grid import BUDGETS, Arm, Run
-from .matched import equal_to_plain, matched_rows, plain_rows
+from .matched import equal_to_plain, matched_rows, plain_rows, repeats_how
 from .results import (
     FULL,
     _append,
@@ -435,20 +435,8 @@ def _write_equal_to_plain(state: _State, run: Run, label: str, plain: pd.DataFra
     grid = state.grid
     caps = grid.caps(run, state.epochs[grid.key(grid.paired(run))])
     rows = matched_rows(plain, caps, Arm.MATCHED.value)
-    first, cap = plain.iloc[0], caps["max_epochs"]
-    epochs = int(first["stage2_epochs"])
-    if epochs <= cap:
-        how = (
-            f"stopped on the same patience at epoch {epochs}, within this cap, so this fit "
-            "would repeat it epoch for epoch"
-        )
-    else:
-        best = int(first["stage2_best_epoch"])
-        how = (
-            f"ran {epochs} epochs on the same patience and kept epoch {best}, within this cap, "
-            f"so this fit would repeat its first {cap} epochs and keep epoch {best}"
-        )
-    grid.log(f"{label} ({cap} epochs): the plain run {how}: its rows, without a second fit")
+    how = repeats_how(plain, caps)
+    grid.log(f"{label} ({caps['max_epochs']} epochs): {how}: its rows, without a second fit")
     state.done += 1
     if not _append(grid.csv, rows):
         grid.log(f"    {grid.csv} already holds {label}: not appended")

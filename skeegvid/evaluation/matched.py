@@ -18,7 +18,7 @@ import pandas as pd
 from .grid import BUDGETS, Arm
 from .results import _keys
 
-__all__ = ["equal_to_plain", "matched_rows", "plain_rows"]
+__all__ = ["equal_to_plain", "matched_rows", "plain_rows", "repeats_how"]
 
 
 def plain_rows(frame: pd.DataFrame) -> dict:
@@ -99,4 +99,20 @@ def matched_rows(plain: pd.DataFrame, caps: dict, arm: str) -> pd.DataFrame:
         fit_time=plain["fit_time"] * run / epochs,
         hit_max_epochs=epochs >= cap,  # as a fit counts it: n_epochs_ >= max_epochs
         early_stopped=epochs < cap,
+    )
+
+
+def repeats_how(plain: pd.DataFrame, caps: dict) -> str:
+    """For the log: how a compute-matched fit under ``caps`` would repeat its plain run."""
+    first, cap = plain.iloc[0], int(caps["max_epochs"])
+    epochs = int(first["stage2_epochs"])
+    if epochs <= cap:
+        return (
+            f"the plain run stopped on the same patience at epoch {epochs}, within this cap, "
+            "so this fit would repeat it epoch for epoch"
+        )
+    best = int(first["stage2_best_epoch"])
+    return (
+        f"the plain run ran {epochs} epochs on the same patience and kept epoch {best}, within "
+        f"this cap, so this fit would repeat its first {cap} epochs and keep epoch {best}"
     )
