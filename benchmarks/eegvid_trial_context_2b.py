@@ -71,9 +71,8 @@ def context_log_proba(clf, Xt) -> tuple[dict[str, np.ndarray], np.ndarray]:
     from skeegvid.windows import to_windows
 
     history = clf.decision_function_windows(Xt)
-    counts = np.bincount(clf.window_trial_index(Xt), minlength=len(Xt))
     # every window as a trial of its own: its history is then itself alone
-    alone, _ = to_windows(np.asarray(Xt, dtype=np.float32), clf.window_size_)
+    alone, counts = to_windows(np.asarray(Xt, dtype=np.float32), clf.window_size_)
     independent = clf.decision_function_windows(alone)
     out = {
         "history": log_softmax(history.astype(np.float64), axis=1),

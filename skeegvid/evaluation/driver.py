@@ -434,7 +434,7 @@ def _write_equal_to_plain(state: _State, run: Run, label: str, plain: pd.DataFra
     """Write a compute-matched run's rows from its plain run's (see :func:`equal_to_plain`)."""
     grid = state.grid
     caps = grid.caps(run, state.epochs[grid.key(grid.paired(run))])
-    rows = matched_rows(plain, caps, Arm.MATCHED.value)
+    rows = matched_rows(plain, caps)
     how = repeats_how(plain, caps)
     grid.log(f"{label} ({caps['max_epochs']} epochs): {how}: its rows, without a second fit")
     state.done += 1

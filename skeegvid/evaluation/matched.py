@@ -12,7 +12,6 @@ run's (:func:`matched_rows`) instead of fitting it again.
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from .grid import BUDGETS, Arm
@@ -57,7 +56,7 @@ def equal_to_plain(grid, caps: dict, plain: pd.DataFrame) -> bool:
     if not BUDGETS[grid.budget]["matched_patience"] or caps["patience"] != grid.patience:
         return False
     first = plain.iloc[0]
-    epochs, best = first["stage2_epochs"], first.get("stage2_best_epoch", np.nan)
+    epochs, best = first["stage2_epochs"], first["stage2_best_epoch"]
     if pd.isna(epochs) or first["patience"] != grid.patience:
         return False
     cap = int(caps["max_epochs"])
@@ -67,7 +66,7 @@ def equal_to_plain(grid, caps: dict, plain: pd.DataFrame) -> bool:
     return not pd.isna(best) and int(best) <= cap
 
 
-def matched_rows(plain: pd.DataFrame, caps: dict, arm: str) -> pd.DataFrame:
+def matched_rows(plain: pd.DataFrame, caps: dict) -> pd.DataFrame:
     """The rows a compute-matched fit under ``caps`` writes, from its plain run's rows.
 
     Only for a fit that :func:`equal_to_plain` finds would repeat the plain
@@ -82,8 +81,6 @@ def matched_rows(plain: pd.DataFrame, caps: dict, arm: str) -> pd.DataFrame:
         The plain run's rows.
     caps : dict
         The matched run's ``max_epochs`` and ``patience``.
-    arm : str
-        The value of the ``pretrain`` column of the matched arm.
 
     Returns
     -------
@@ -93,7 +90,7 @@ def matched_rows(plain: pd.DataFrame, caps: dict, arm: str) -> pd.DataFrame:
     epochs = plain["stage2_epochs"].astype(int)
     run = epochs.clip(upper=cap)
     return plain.assign(
-        pretrain=arm,
+        pretrain=Arm.MATCHED.value,
         **caps,
         stage2_epochs=run,
         fit_time=plain["fit_time"] * run / epochs,
